@@ -1,0 +1,1 @@
+"""Hydra configs shipped with gaitlab (searched as pkg://gaitlab.conf)."""

@@ -1,0 +1,24 @@
+# gaitlab's primary config: only the defaults list and run-level settings.
+# Each plugin group option (gait/interp4, optimiser/hillclimb, ...) comes from the plugin's
+# own typed schema, registered under its name; `gaitlab plugins` lists them.
+defaults:
+  - gaitlab_schema
+  - gait: interp4
+  - optimiser: hillclimb
+  - fitness: encoder
+  - robot: pymunk
+  - _self_
+  - experiment: null
+
+budget: 100
+seed: 0
+
+hydra:
+  job:
+    name: gaitlab
+    chdir: false
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,0 +1,1 @@
+"""Experiment presets: `experiment=NAME` bundles choices and overrides."""

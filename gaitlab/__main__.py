@@ -1,0 +1,5 @@
+"""``python -m gaitlab`` is the ``gaitlab`` command."""
+
+from gaitlab.cli import main
+
+main()

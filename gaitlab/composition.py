@@ -1,0 +1,141 @@
+"""Hydra glue: plugin schemas in the ConfigStore, and a check of the command line before a run.
+
+Every registered plugin's ``Config`` dataclass becomes the config-group option ``<kind>/<name>``
+(with a ``name`` field added), so ``gait=osc`` picks the plugin by its registered name and
+``gait.steps=five`` fails on the schema's type. Nothing is ever imported from a dotted path in YAML.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import re
+from typing import Any
+
+from hydra import compose, initialize_config_module
+from hydra.core.config_store import ConfigStore
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import Override
+from hydra.errors import HydraException
+from omegaconf.errors import OmegaConfBaseException
+
+from gaitlab.errors import ConfigError, UnknownPluginError
+from gaitlab.registry import KINDS, Registry
+from gaitlab.settings import RunConfig
+
+CONFIG_MODULE = "gaitlab.conf"
+CONFIG_NAME = "config"
+SCHEMA_NAME = "gaitlab_schema"
+
+
+def store_schemas(registry: Registry) -> None:
+    """Register the run schema and one group option per plugin in Hydra's ConfigStore."""
+    store = ConfigStore.instance()
+    store.store(name=SCHEMA_NAME, node=RunConfig)
+    for kind in KINDS:
+        for name in registry.names(kind):
+            plugin_cls = registry.all_named(kind, name)[0].cls
+            store.store(group=kind, name=name, node=schema_of(plugin_cls, name))
+
+
+def schema_of(plugin_cls: type, name: str) -> type:
+    """The plugin's Config dataclass with a ``name`` field that records which plugin it is."""
+    base = plugin_cls.Config
+    frozen = base.__dataclass_params__.frozen
+    return dataclasses.make_dataclass(f"{plugin_cls.__name__}Settings",
+                                      [("name", str, dataclasses.field(default=name))],
+                                      bases=(base,), frozen=frozen)
+
+
+# ----------------------------------------------------------------------------- pre-run check
+
+
+def check_overrides(overrides: list[str], registry: Registry) -> None:
+    """Fail with one line, before anything runs, on a bad override, unknown plugin or bad value.
+
+    Sweeps (``-m gait=interp3,osc``) are checked value by value.
+    """
+    from gaitlab import runner  # the runner checks plugin settings against their ranges
+
+    parsed = _parse(overrides)
+    with _hydra_context():
+        _check_plugin_names(parsed, registry)
+        for variant in _variants(parsed):
+            runner.plan(_compose(variant, registry), registry)
+
+
+def _parse(overrides: list[str]) -> list[Override]:
+    try:
+        return OverridesParser.create().parse_overrides(overrides)
+    except HydraException as exc:
+        raise ConfigError(_one_line(exc) + "; overrides look like key=value, e.g. gait=osc budget=50") from None
+
+
+class _hydra_context:
+    """initialize_config_module, tolerating (and restoring) an already initialised Hydra."""
+
+    def __enter__(self) -> None:
+        self._previous = GlobalHydra.instance().is_initialized()
+        if self._previous:
+            GlobalHydra.instance().clear()
+        self._init = initialize_config_module(config_module=CONFIG_MODULE, version_base=None)
+        self._init.__enter__()
+
+    def __exit__(self, *exc: object) -> None:
+        self._init.__exit__(*exc)
+
+
+def _check_plugin_names(parsed: list[Override], registry: Registry) -> None:
+    loader = GlobalHydra.instance().config_loader()
+    for override in parsed:
+        kind = override.key_or_group
+        if kind not in KINDS or override.package is not None or override.is_delete():
+            continue
+        available = loader.get_group_options(kind)
+        for value in _values(override):
+            if value not in available:
+                raise UnknownPluginError(kind, value, available)
+
+
+def _values(override: Override) -> list[str]:
+    if override.is_discrete_sweep():
+        return list(override.sweep_string_iterator())
+    if override.is_sweep_override():
+        return []  # an interval sweep is for a numeric value, not a plugin name
+    return [override.get_value_element_as_str()]
+
+
+def _variants(parsed: list[Override]) -> list[list[str]]:
+    """Override lists to compose: every sweep's values tried with the others' first values."""
+    plain = [o for o in parsed if not o.is_hydra_override()]
+    choices = [[f"{o.get_key_element()}={v}" for v in _values(o)] or [] for o in plain]
+    first = [c[0] for c in choices if c]
+    variants = [first]
+    for position, values in enumerate(choices):
+        for value in values[1:]:
+            variant = [c[0] for c in choices if c]
+            variant[sum(1 for c in choices[:position] if c)] = value
+            variants.append(variant)
+    return list(k for k, _ in itertools.groupby(variants))
+
+
+def _compose(overrides: list[str], registry: Registry) -> Any:
+    try:
+        return compose(config_name=CONFIG_NAME, overrides=overrides)
+    except (HydraException, OmegaConfBaseException) as exc:
+        missing = re.search(r"Could not find '(\w+)/([^']+)'", str(exc))
+        if missing and missing.group(1) in KINDS:  # a default, or a preset's choice, that is not installed
+            raise UnknownPluginError(missing.group(1), missing.group(2), registry.names(missing.group(1))) from None
+        raise ConfigError(_one_line(exc)) from None
+
+
+def _one_line(exc: BaseException) -> str:
+    """Hydra and OmegaConf errors span lines (message, full_key, object_type): keep what matters."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    keep = [line for line in lines if not line.startswith(("object_type", "reference_type"))]
+    cause = exc.__cause__
+    if cause is not None and str(cause).strip():
+        keep += [line.strip() for line in str(cause).splitlines()
+                 if line.strip() and not line.strip().startswith(("object_type", "reference_type"))]
+    return "; ".join(dict.fromkeys(keep)) or type(exc).__name__

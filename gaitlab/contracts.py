@@ -1,0 +1,342 @@
+"""The contracts between gaitlab and its four plugin kinds.
+
+    policy* = argmax f(h(g(policy)))
+
+- a **gait** (g) maps a policy in the unit cube [0,1]^d to a cyclic joint-angle table;
+- a **robot** (h) plays that table and returns the telemetry it measured;
+- a **fitness** (f) is a pure function of one trial's telemetry;
+- an **optimiser** searches the unit cube by ask/tell and always maximises.
+
+Each plugin is a small class with a unique ``name`` and a ``Config`` dataclass holding its
+settings (see :mod:`gaitlab.settings` for ranges). Plugins never import each other; only the
+runner knows all four kinds.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from gaitlab.errors import OptimiserError, RobotError
+
+# ----------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One policy entry: its name, the physical range the unit interval maps onto, its unit.
+
+    ``period`` (physical units) marks a circular parameter such as an oscillator phase:
+    values ``period`` apart are the same point. Models that know it (the Bayesian
+    optimiser) treat the parameter as circular; others may ignore it.
+    """
+
+    name: str
+    low: float
+    high: float
+    unit: str = "deg"
+    period: float | None = None
+
+    def to_physical(self, u: float) -> float:
+        return self.low + float(u) * (self.high - self.low)
+
+    @property
+    def unit_period(self) -> float | None:
+        """The period in unit-cube coordinates (None when not circular)."""
+        return None if self.period is None else self.period / (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """What an optimiser knows of a gait: the dimension, names and circular periods."""
+
+    names: tuple[str, ...]
+    periods: tuple[float | None, ...]
+
+    @property
+    def dimension(self) -> int:
+        return len(self.names)
+
+    @classmethod
+    def of(cls, parameters: tuple[Parameter, ...]) -> SearchSpace:
+        return cls(tuple(p.name for p in parameters), tuple(p.unit_period for p in parameters))
+
+
+@dataclass(frozen=True)
+class JointTable:
+    """A cyclic joint-angle table: ``angles[step, joint]`` in degrees, one row per step."""
+
+    angles: np.ndarray
+    joints: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if self.angles.ndim != 2 or self.angles.shape[1] != len(self.joints):
+            raise ValueError(f"joint table of shape {self.angles.shape} does not match "
+                             f"its {len(self.joints)} joint names")
+
+    @property
+    def steps(self) -> int:
+        return self.angles.shape[0]
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How one trial runs (seed report section 7.3): the table played ``cycles`` times at
+    ``step_period_s`` a step, then the legs lifted to rest for ``rest_s``."""
+
+    steps: int = 200
+    step_period_s: float = 0.025
+    cycles: int = 3
+    rest_s: float = 3.0
+
+    @property
+    def gait_s(self) -> float:
+        return self.steps * self.step_period_s * self.cycles
+
+    @property
+    def trial_s(self) -> float:
+        return self.gait_s + self.rest_s
+
+
+@dataclass
+class Signal:
+    """A measured time series: ``values[i, k]`` at time ``t[i]`` (seconds from trial start)."""
+
+    t: np.ndarray
+    values: np.ndarray
+    columns: tuple[str, ...]
+    unit: str = ""
+
+
+@dataclass
+class Telemetry:
+    """Everything a robot measured in one trial.
+
+    ``encoder_counts[i] = (left, right)`` pulse counts since the trial started, sampled at
+    ``encoder_t[i]``; ``command_deg[i]`` the joint angles commanded at ``command_t[i]``.
+    ``signals`` holds anything else the robot measures (IMU, simulator ground truth).
+    """
+
+    encoder_t: np.ndarray
+    encoder_counts: np.ndarray
+    command_t: np.ndarray
+    command_deg: np.ndarray
+    joints: tuple[str, ...]
+    signals: dict[str, Signal] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def final_counts(self) -> tuple[int, int]:
+        """(c1, c2): left and right counts at the end of the trial."""
+        if len(self.encoder_counts) == 0:
+            return (0, 0)
+        left, right = self.encoder_counts[-1]
+        return int(left), int(right)
+
+
+@dataclass(frozen=True)
+class Score:
+    """A fitness value and the named terms it was built from (all recorded)."""
+
+    value: float
+    terms: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """An optimiser's pick: the policy it believes best and its estimate of that policy's fitness.
+
+    ``estimate`` is the model's mean where the optimiser has a model, otherwise the observed value.
+    """
+
+    policy: np.ndarray
+    estimate: float
+    basis: str = "best observed"
+
+
+# ----------------------------------------------------------------------------- plugins
+
+
+class Plugin:
+    """Common to every plugin class: a registered ``name`` and a ``Config`` dataclass."""
+
+    name: ClassVar[str]
+    Config: ClassVar[type] = type("Config", (), {})
+
+    @classmethod
+    def default_config(cls) -> Any:
+        return cls.Config()
+
+
+def _plugin_config(cls: type[Plugin], config: Any) -> Any:
+    return cls.default_config() if config is None else config
+
+
+class Gait(Plugin, abc.ABC):
+    """g: policy in [0,1]^d -> cyclic joint-angle table (steps x joints, degrees)."""
+
+    def __init__(self, config: Any = None):
+        self.config = _plugin_config(type(self), config)
+
+    @property
+    @abc.abstractmethod
+    def parameters(self) -> tuple[Parameter, ...]:
+        """Every policy entry in order, with its physical range, unit and period."""
+
+    @property
+    @abc.abstractmethod
+    def joints(self) -> tuple[str, ...]:
+        """The joint names of the table's columns, e.g. ``('left.1', ..., 'right.3')``."""
+
+    @abc.abstractmethod
+    def table(self, physical: np.ndarray, steps: int) -> np.ndarray:
+        """The (steps x joints) angle table in degrees for a policy in physical units."""
+
+    @property
+    def dimension(self) -> int:
+        return len(self.parameters)
+
+    @property
+    def space(self) -> SearchSpace:
+        return SearchSpace.of(self.parameters)
+
+    def to_physical(self, policy: np.ndarray) -> np.ndarray:
+        """Map a unit-cube policy onto each parameter's physical range."""
+        policy = check_policy(policy, self.dimension)
+        low = np.array([p.low for p in self.parameters])
+        high = np.array([p.high for p in self.parameters])
+        return low + policy * (high - low)
+
+    def render(self, policy: np.ndarray, steps: int) -> JointTable:
+        """The joint table of a unit-cube policy."""
+        angles = np.asarray(self.table(self.to_physical(policy), steps), dtype=float)
+        return JointTable(angles, self.joints)
+
+
+class Optimiser(Plugin, abc.ABC):
+    """Ask/tell search of the unit cube, always maximising.
+
+    ``ask()`` returns the next policy to try; ``tell(policy, value)`` reports the fitness of
+    the policy from the latest ask. The same seed and the same tells give the same asks:
+    resuming a run replays its tells into a fresh optimiser.
+    """
+
+    def __init__(self, space: SearchSpace, config: Any = None, seed: int = 0):
+        self.space = space
+        self.config = _plugin_config(type(self), config)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.history: list[tuple[np.ndarray, float]] = []
+
+    @abc.abstractmethod
+    def ask(self) -> np.ndarray:
+        """The next policy to evaluate, in [0,1]^d."""
+
+    @abc.abstractmethod
+    def _tell(self, policy: np.ndarray, value: float) -> None:
+        """Update the search with a checked observation."""
+
+    def tell(self, policy: np.ndarray, value: float) -> None:
+        """Report ``value`` (higher is better) for ``policy``; the input is checked first."""
+        policy = check_policy(policy, self.space.dimension)
+        value = check_value(value)
+        self.history.append((policy.copy(), value))
+        self._tell(policy, value)
+
+    def recommend(self) -> Recommendation:
+        """The best policy so far. Model-free optimisers return the best observation."""
+        if not self.history:
+            raise OptimiserError(f"optimiser {self.name!r} has no observations yet; tell it at least one trial")
+        policy, value = max(self.history, key=lambda pv: pv[1])
+        return Recommendation(policy.copy(), value, "best observed")
+
+    def random_policy(self) -> np.ndarray:
+        return self.rng.random(self.space.dimension)
+
+
+class Fitness(Plugin, abc.ABC):
+    """f: a pure function of one trial's telemetry; higher is better."""
+
+    def __init__(self, config: Any = None):
+        self.config = _plugin_config(type(self), config)
+
+    @abc.abstractmethod
+    def score(self, telemetry: Telemetry) -> Score:
+        """The fitness value and its named terms."""
+
+
+class Robot(Plugin, abc.ABC):
+    """h: a robot that plays joint tables. Lifecycle: connect -> (rest, run_trial)* -> close.
+
+    ``run_trial`` plays ``table`` for ``protocol.cycles`` cycles and returns what was measured;
+    ``rest`` lifts the legs to the rest pose and holds it. ``trial_index`` lets a backend
+    derive per-trial randomness that does not depend on what ran before.
+    """
+
+    def __init__(self, config: Any = None, seed: int = 0):
+        self.config = _plugin_config(type(self), config)
+        self.seed = seed
+        self.connected = False
+
+    def connect(self) -> None:
+        self.connected = True
+
+    @abc.abstractmethod
+    def rest(self, seconds: float) -> None:
+        """Go to the rest pose (legs lifted) and hold it for ``seconds``."""
+
+    @abc.abstractmethod
+    def _run_trial(self, table: JointTable, protocol: Protocol, trial_index: int) -> Telemetry:
+        """Play the table; only called while connected."""
+
+    def run_trial(self, table: JointTable, protocol: Protocol, trial_index: int) -> Telemetry:
+        if not self.connected:
+            raise RobotError(f"robot {self.name!r} is not connected; call connect() before run_trial()")
+        return self._run_trial(table, protocol, trial_index)
+
+    def close(self) -> None:
+        self.connected = False
+
+    def describe(self) -> dict[str, Any]:
+        """Facts about the robot worth recording with the run (model, firmware, ...)."""
+        return {}
+
+    def __enter__(self) -> Robot:
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def check_policy(policy: Any, dimension: int) -> np.ndarray:
+    """A policy as a float vector of the right length inside the unit cube, or OptimiserError."""
+    arr = np.asarray(policy, dtype=float)
+    if arr.shape != (dimension,):
+        raise OptimiserError(f"policy has shape {arr.shape}, expected ({dimension},)")
+    if not np.all(np.isfinite(arr)) or arr.min(initial=0.0) < 0.0 or arr.max(initial=0.0) > 1.0:
+        raise OptimiserError(f"policy {np.round(arr, 4).tolist()} is outside the unit cube [0,1]^{dimension}")
+    return arr
+
+
+def check_value(value: Any) -> float:
+    """A fitness value as a finite float, or OptimiserError."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise OptimiserError(f"fitness value {value!r} is not a number") from None
+    if not np.isfinite(number):
+        raise OptimiserError(f"fitness value {number} is not finite; tell a finite penalty instead")
+    return number
+
+
+def config_dict(config: Any) -> dict[str, Any]:
+    """A plugin config as a plain dict (for the record)."""
+    return dataclasses.asdict(config) if dataclasses.is_dataclass(config) else dict(vars(config))

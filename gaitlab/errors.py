@@ -1,0 +1,57 @@
+"""Every error gaitlab raises on purpose.
+
+Each message names the thing that is wrong and says how to fix it, in one line.
+Only the CLI turns these into a printed line and an exit code; library code raises.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class GaitlabError(Exception):
+    """Base class: a problem the user can fix (bad config, bad file, missing plugin)."""
+
+    exit_code = 2
+
+
+class ConfigError(GaitlabError):
+    """A config value has the wrong type, is out of range, or cannot be composed."""
+
+
+class PluginError(GaitlabError):
+    """A plugin failed to load, broke its contract, or clashes with another plugin."""
+
+
+class UnknownPluginError(PluginError):
+    """A config names a plugin that is not installed."""
+
+    def __init__(self, kind: str, name: str, available: Iterable[str]):
+        available = sorted(available)
+        self.kind, self.name, self.available = kind, name, available
+        super().__init__(f"unknown {kind} {name!r}{did_you_mean(name, available)}; "
+                         f"available: {', '.join(available) or 'none'} "
+                         f"(choose one with {kind}=NAME; `gaitlab plugins` lists them)")
+
+
+class PluginConflictError(PluginError):
+    """Two installed distributions register a plugin of one kind under one name."""
+
+
+class OptimiserError(GaitlabError):
+    """An optimiser was told something it cannot use (wrong shape, outside the cube, NaN)."""
+
+
+class RobotError(GaitlabError):
+    """The robot backend cannot run: wrong model, unreachable hardware, bad joint table."""
+
+
+class RecordError(GaitlabError):
+    """A trial record cannot be written or read."""
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """Return ' (did you mean X?)' for the closest candidate, or '' when none is close."""
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""

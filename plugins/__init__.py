@@ -1,0 +1,1 @@
+"""gaitlab's built-in plugins, registered through entry points like any other distribution's."""

@@ -1,0 +1,65 @@
+"""Example gaitlab plugins: the ``wave`` gait and the ``straight`` fitness.
+
+Installed with ``pip install .``, they appear in ``gaitlab plugins`` and are chosen with
+``gaitlab gait=wave fitness=straight``; gaitlab's code is not touched.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab import Fitness, Gait, Parameter, Score, hookimpl, setting
+
+
+class WaveGait(Gait):
+    """Every joint follows one sine wave, each joint a fixed lag behind the one before it."""
+
+    name = "wave"
+
+    @dataclass
+    class Config:
+        lag: float = setting(0.25, low=0.0, high=1.0, help="lag between joints, fraction of a cycle")
+        centre_deg: float = setting(90.0, low=0.0, high=180.0, help="mid angle of every joint")
+
+    @property
+    def parameters(self):
+        return (Parameter("amplitude", 0.0, 60.0, "deg"), Parameter("phase", 0.0, 360.0, "deg", period=360.0))
+
+    @property
+    def joints(self):
+        return tuple(f"{leg}.{j}" for leg in ("left", "right") for j in (1, 2, 3))
+
+    def table(self, physical, steps):
+        amplitude, phase = physical
+        t = np.arange(steps) / steps
+        columns = []
+        for leg_shift in (0.0, 0.5):
+            for j in range(3):
+                angle = 2 * np.pi * (t + leg_shift - j * self.config.lag) + np.radians(phase)
+                columns.append(self.config.centre_deg + amplitude * np.sin(angle))
+        return np.stack(columns, axis=1)
+
+
+class StraightFitness(Fitness):
+    """Distance in encoder counts, with the difference between the wheels counted against it."""
+
+    name = "straight"
+
+    @dataclass
+    class Config:
+        weight: float = setting(1.0, low=0.0, high=10.0, help="penalty per count of difference")
+
+    def score(self, telemetry):
+        left, right = telemetry.final_counts
+        penalty = self.config.weight * abs(left - right)
+        return Score(float(left + right - penalty), {"counts": float(left + right), "penalty": float(penalty)})
+
+
+@hookimpl
+def gaitlab_gaits():
+    return [WaveGait]
+
+
+@hookimpl
+def gaitlab_fitnesses():
+    return [StraightFitness]

@@ -1,0 +1,130 @@
+"""The ``gaitlab`` command: real Hydra composition, runs, sweeps and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from conftest import run_gaitlab
+from gaitlab.recording import read_record, read_trials
+
+SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("gait=intrp4", "unknown gait 'intrp4' (did you mean 'interp4'?); available: "),
+    ("optimiser=nope", "unknown optimiser 'nope'"),
+    ("gait.steps=five", "gait.steps"),
+    ("gait.steps=0", "gait.steps=0 is out of range"),
+    ("budget=0", "budget=0 is out of range"),
+    ("protocol.step_period_s=-1", "protocol.step_period_s=-1.0 is out of range"),
+    ("nonsense=3", "nonsense"),
+    ("gait=[", "overrides look like key=value"),
+])
+def test_bad_input_is_one_line_exit_2_no_traceback(outside, override, expected):
+    result = run_gaitlab(override, "hydra.run.dir=run", cwd=outside)
+    assert result.code == 2, (result.stdout, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("gaitlab: error: ") and expected in lines[0]
+    assert "Traceback" not in result.stderr
+    assert not (outside / "run").exists()  # it failed before any trial ran
+
+
+def test_a_bad_value_inside_a_sweep_fails_before_any_job(outside):
+    result = run_gaitlab("-m", "gait=interp4,oss", "budget=1", cwd=outside)
+    assert result.code == 2
+    assert "unknown gait 'oss' (did you mean 'osc'?)" in result.stderr
+    assert not (outside / "multirun").exists()
+
+
+def test_traceback_on_request(outside):
+    result = run_gaitlab("gait=intrp4", cwd=outside, env={"GAITLAB_TRACEBACK": "1"})
+    assert result.code != 0
+    assert "Traceback" in result.stderr and "UnknownPluginError" in result.stderr
+
+
+def test_run_prints_a_line_per_trial_and_a_summary_in_physical_units(outside):
+    result = run_gaitlab("budget=4", "gait=osc", *SHORT, "hydra.run.dir=run", cwd=outside)
+    assert result.code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert [line.split()[1] for line in lines if line.startswith("trial ")] == ["1/4", "2/4", "3/4", "4/4"]
+    assert all("eta" in line and "best" in line for line in lines if line.startswith("trial "))
+    assert any(line.split()[:1] == ["joint1.amplitude"] and line.endswith("deg") for line in lines)
+    assert f"record: {outside / 'run' / 'trials.mcap'}" in result.stdout
+
+
+def test_record_has_every_trial_metadata_and_hydra_output(outside):
+    result = run_gaitlab("budget=3", *SHORT, "hydra.run.dir=run", cwd=outside)
+    assert result.code == 0, result.stderr
+    with open(outside / "run" / "trials.mcap", "rb") as f:
+        reader = make_reader(f)
+        trials = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/trial"])]
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert [t["index"] for t in trials] == [0, 1, 2]
+    assert all(t["outcome"] == "ok" and len(t["policy"]) == 12 for t in trials)
+    assert set(metadata["plugins"]) == {"gait", "optimiser", "fitness", "robot"}
+    assert metadata["plugins"]["gait"] == "interp4 (gaitlab 0.1.0)"
+    assert "budget: 3" in metadata["config"]["yaml"]
+    assert (outside / "run" / ".hydra" / "config.yaml").is_file()
+
+
+def test_same_seed_same_run_other_seed_other_run(outside):
+    def fitnesses(seed: int, folder: str) -> list[float]:
+        result = run_gaitlab("budget=3", f"seed={seed}", *SHORT, f"hydra.run.dir={folder}", cwd=outside)
+        assert result.code == 0, result.stderr
+        return [t.record.fitness for t in read_trials(outside / folder / "trials.mcap")]
+
+    first, again, other = fitnesses(5, "a"), fitnesses(5, "b"), fitnesses(6, "c")
+    assert first == again
+    assert first != other
+
+
+def test_multirun_writes_one_record_per_job(outside):
+    result = run_gaitlab("-m", "seed=0,1", "gait=interp3,osc", "budget=2", *SHORT,
+                         "hydra.sweep.dir=sweep", cwd=outside)
+    assert result.code == 0, result.stderr
+    records = sorted((outside / "sweep").glob("*/trials.mcap"))
+    assert len(records) == 4
+    assert all(len(read_trials(r)) == 2 for r in records)
+
+
+def test_sigkill_keeps_every_finished_trial(outside):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=1000", *SHORT, "hydra.run.dir=run"],
+                            cwd=outside, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finished = 0
+    deadline = time.monotonic() + 120
+    while finished < 4 and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        finished += line.startswith("trial ")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert finished >= 4
+    record = read_record(outside / "run" / "trials.mcap")
+    assert not record.complete
+    indices = [t.record.index for t in record.trials]
+    assert indices == list(range(len(indices))) and len(indices) >= finished
+    assert all(len(t.telemetry.encoder_counts) > 0 for t in record.trials)
+
+
+def test_ctrl_c_finishes_the_record(outside):
+    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=1000", *SHORT, "hydra.run.dir=run"],
+                            cwd=outside, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = 0
+    while seen < 2:
+        seen += proc.stdout.readline().startswith("trial ")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "stopped by Ctrl-C" in err
+    record = read_record(outside / "run" / "trials.mcap")
+    assert record.complete and len(record.trials) >= 2

@@ -1,0 +1,88 @@
+"""A non-editable ``pip install .`` into a fresh virtual environment, used from outside the tree."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from conftest import EXAMPLES, ROOT, run_gaitlab
+
+
+@pytest.fixture(scope="module")
+def fresh_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    venv = tmp_path_factory.mktemp("fresh") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    subprocess.run([*pip, str(ROOT)], check=True, timeout=900, cwd=tmp_path_factory.getbasetemp())
+    subprocess.run([*pip, str(EXAMPLES / "gaitlab-wave")], check=True, timeout=300,
+                   cwd=tmp_path_factory.getbasetemp())
+    return venv
+
+
+def venv_python(venv: Path) -> str:
+    return str(venv / "bin" / "python")
+
+
+def site_packages(venv: Path) -> Path:
+    out = subprocess.run([venv_python(venv), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                         check=True, capture_output=True, text=True)
+    return Path(out.stdout.strip())
+
+
+def test_installed_package_does_not_read_the_source_tree(fresh_venv, outside):
+    out = subprocess.run([venv_python(fresh_venv), "-c",
+                          "import gaitlab, gaitlab.conf, gaitlab.plugins; print(gaitlab.__file__); "
+                          "print(gaitlab.conf.__file__); print(gaitlab.plugins.__file__)"],
+                         cwd=outside, check=True, capture_output=True, text=True)
+    for line in out.stdout.split():
+        assert Path(line).is_relative_to(site_packages(fresh_venv)), line
+
+
+def test_no_generic_top_level_names_are_installed(fresh_venv):
+    site = site_packages(fresh_venv)
+    assert not (site / "plugins").exists()
+    assert not (site / "conf").exists()
+    assert (site / "gaitlab" / "conf" / "config.yaml").is_file()
+    assert (site / "gaitlab" / "conf" / "experiment" / "crawler.yaml").is_file()
+
+
+def test_console_script_lists_builtin_and_example_plugins(fresh_venv, outside):
+    out = subprocess.run([str(fresh_venv / "bin" / "gaitlab"), "plugins"], cwd=outside,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rows = [line.split() for line in out.stdout.splitlines()]
+    assert ["gait", "interp4", "gaitlab", "0.1.0"] == rows[[r[1] for r in rows].index("interp4")][:4]
+    assert ["gait", "wave", "gaitlab-wave", "1.2.0"] == rows[[r[1] for r in rows].index("wave")][:4]
+    assert ["fitness", "straight", "gaitlab-wave", "1.2.0"] == rows[[r[1] for r in rows].index("straight")][:4]
+
+
+def test_installed_gaitlab_runs_a_short_job_and_records_it(fresh_venv, outside):
+    result = run_gaitlab("budget=3", "protocol.cycles=1", "hydra.run.dir=run", cwd=outside,
+                         python=venv_python(fresh_venv))
+    assert result.code == 0, result.stderr
+    assert "record:" in result.stdout
+    with open(outside / "run" / "trials.mcap", "rb") as f:
+        trials = list(make_reader(f).iter_messages(topics=["/trial"]))
+    assert len(trials) == 3
+
+
+def test_out_of_tree_plugins_are_used_by_name(fresh_venv, outside):
+    result = run_gaitlab("gait=wave", "fitness=straight", "gait.lag=0.4", "budget=2", "protocol.cycles=1",
+                         "hydra.run.dir=wave", cwd=outside, python=venv_python(fresh_venv))
+    assert result.code == 0, result.stderr
+    assert "gait wave" in result.stdout
+    with open(outside / "wave" / "trials.mcap", "rb") as f:
+        metadata = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert metadata["plugins"]["gait"] == "wave (gaitlab-wave 1.2.0)"
+    assert metadata["plugins"]["fitness"] == "straight (gaitlab-wave 1.2.0)"
+    assert "lag: 0.4" in metadata["config"]["yaml"]
+
+
+def test_out_of_tree_plugin_settings_are_checked(fresh_venv, outside):
+    result = run_gaitlab("gait=wave", "gait.lag=3", cwd=outside, python=venv_python(fresh_venv))
+    assert result.code == 2
+    assert result.stderr.strip() == "gaitlab: error: gait.lag=3.0 is out of range; set gait.lag to a value in [0.0, 1.0]"
