@@ -12,7 +12,6 @@ Target: overhead under 5% of a simulated trial.
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
 import time
 from pathlib import Path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -34,9 +35,14 @@ def run_gaitlab(*args: str, cwd: Path, extra_path: list[Path] = (), timeout: flo
 
 
 def pip_install_target(source: Path, target: Path) -> Path:
-    """``pip install --target`` a plugin distribution: a real install, with its entry points."""
+    """``pip install --target`` a plugin distribution: a real install, with its entry points.
+
+    The build runs on a copy, so the source tree gets no build folders.
+    """
+    copy = target.with_name(target.name + "-src")
+    shutil.copytree(source, copy)
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                    "--target", str(target), str(source)], check=True, capture_output=True, timeout=300)
+                    "--target", str(target), str(copy)], check=True, capture_output=True, timeout=300)
     return target
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,8 +19,8 @@ def fresh_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
     subprocess.run([*pip, str(ROOT)], check=True, timeout=900, cwd=tmp_path_factory.getbasetemp())
-    subprocess.run([*pip, str(EXAMPLES / "gaitlab-wave")], check=True, timeout=300,
-                   cwd=tmp_path_factory.getbasetemp())
+    example = shutil.copytree(EXAMPLES / "gaitlab-wave", venv.parent / "gaitlab-wave")
+    subprocess.run([*pip, str(example)], check=True, timeout=300, cwd=tmp_path_factory.getbasetemp())
     return venv
 
 

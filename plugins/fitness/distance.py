@@ -1,0 +1,46 @@
+"""Ground-truth distance fitness (seed report section 4: "the fitness is the distance travelled").
+
+Needs a robot that records its pose, i.e. a simulator: ``telemetry.signals["pose"]`` with an
+``x_m`` column. Real robots measure only encoders; use ``fitness=encoder`` there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab.contracts import Fitness, Score, Telemetry
+from gaitlab.errors import ConfigError
+from gaitlab.hookspecs import hookimpl
+from gaitlab.settings import setting
+
+
+class Distance(Fitness):
+    """scale x (last x_m - first x_m) of the recorded pose."""
+
+    name = "distance"
+
+    @dataclass
+    class Config:
+        scale: float = setting(1000.0, low=-1e9, high=1e9, help="multiplier on metres travelled (1000: mm)")
+
+    def score(self, telemetry: Telemetry) -> Score:
+        x = _pose_x(telemetry)
+        travelled = float(x[-1] - x[0])
+        return Score(float(self.config.scale * travelled),
+                     {"x_start_m": float(x[0]), "x_end_m": float(x[-1]), "distance_m": travelled})
+
+
+def _pose_x(telemetry: Telemetry) -> np.ndarray:
+    pose = telemetry.signals.get("pose")
+    if pose is None or "x_m" not in pose.columns or len(pose.values) == 0:
+        robot = telemetry.info.get("robot", "this robot")
+        raise ConfigError(f"fitness=distance needs a pose signal with column x_m, but {robot} records no pose; "
+                          f"use fitness=encoder")
+    return np.asarray(pose.values, dtype=float)[:, pose.columns.index("x_m")]
+
+
+@hookimpl
+def gaitlab_fitnesses():
+    return [Distance]

@@ -1,0 +1,19 @@
+"""Leg layout shared by the built-in gaits: joint names and each leg's phase in the cycle."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def leg_joints(legs: int, joints_per_leg: int) -> tuple[str, ...]:
+    """``left.1..left.J, right.1..right.J`` for two legs, ``leg.1..leg.J`` for one."""
+    sides = ("left", "right") if legs == 2 else ("leg",)
+    return tuple(f"{side}.{j}" for side in sides for j in range(1, joints_per_leg + 1))
+
+
+def leg_phases(config, steps: int) -> list[np.ndarray]:
+    """Each leg's cycle fraction at every row: the right leg lags by ``phase_offset``."""
+    u = np.arange(steps) / steps
+    if config.legs == 1:
+        return [u]
+    return [u, np.mod(u - config.phase_offset, 1.0)]

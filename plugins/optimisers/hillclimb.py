@@ -1,0 +1,59 @@
+"""Stochastic hill climbing with random starts (seed report section 8.1, Algorithm 2).
+
+    policies <- random_starts random policies; evaluate; current <- best of them
+    repeat: policies <- population variations N(current, sigma) clipped to [0,1]; evaluate;
+            current <- best of them            (even when it is worse than the old current)
+
+``random_starts=1`` is Algorithm 1 of section 4. Each batch is drawn when the previous one is
+complete, so the asks depend only on the seed and the tells: replaying a run's tells into a fresh
+optimiser gives the same asks. ``ask()`` returns the next untold policy of the batch; asking
+again before telling returns the same policy (a retried trial).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab.contracts import Optimiser
+from gaitlab.hookspecs import hookimpl
+from gaitlab.settings import setting
+
+
+class HillClimb(Optimiser):
+    """Algorithm 2: the best of ``random_starts`` random policies, then generations of variations."""
+
+    name = "hillclimb"
+
+    @dataclass
+    class Config:
+        random_starts: int = setting(5, low=1, high=10_000, help="random policies tried before climbing")
+        population: int = setting(10, low=1, high=10_000, help="Gaussian variations per generation")
+        sigma: float = setting(0.1, low=0.0, high=10.0, help="standard deviation of each variation (unit cube)")
+
+    def __init__(self, space, config=None, seed: int = 0):
+        super().__init__(space, config, seed)
+        self.current: np.ndarray | None = None
+        self.generation = 0  # 0 is the random starts
+        self._batch = [self.random_policy() for _ in range(self.config.random_starts)]
+        self._told: list[tuple[np.ndarray, float]] = []
+
+    def ask(self) -> np.ndarray:
+        return self._batch[len(self._told)].copy()
+
+    def _tell(self, policy: np.ndarray, value: float) -> None:
+        self._told.append((policy, value))
+        if len(self._told) == len(self._batch):
+            self.current = max(self._told, key=lambda pv: pv[1])[0].copy()
+            self.generation += 1
+            self._batch = [self._vary(self.current) for _ in range(self.config.population)]
+            self._told = []
+
+    def _vary(self, policy: np.ndarray) -> np.ndarray:
+        return np.clip(self.rng.normal(policy, self.config.sigma), 0.0, 1.0)
+
+
+@hookimpl
+def gaitlab_optimisers():
+    return [HillClimb]
