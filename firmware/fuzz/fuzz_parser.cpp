@@ -1,0 +1,57 @@
+// libFuzzer harness: arbitrary bytes into the firmware's framer, parser and dispatcher.
+// Besides the sanitizers' checks it asserts the board's promises: every servo stays within
+// its limits, and everything the board sends is a well-formed message.
+#include <stdint.h>
+#include <stdlib.h>
+
+#include <string>
+
+#include "gaitlab/firmware.h"
+#include "sim_hardware.h"
+
+namespace {
+
+class CaptureLink : public gaitlab::Link {
+ public:
+  int read() override { return -1; }
+  void write(const char* data, size_t size) override { out.append(data, size); }
+  std::string out;
+};
+
+void check_output(const std::string& out) {
+  gaitlab::Framer framer;
+  gaitlab::Fields fields;
+  for (char c : out) {
+    gaitlab::Framer::Event e = framer.push(static_cast<uint8_t>(c));
+    if (e == gaitlab::Framer::kTooLong || e == gaitlab::Framer::kMalformed) abort();
+    if (e == gaitlab::Framer::kMessage && !fields.split(framer.raw(), framer.size())) abort();
+  }
+  if (framer.pending()) abort();  // a reply cut short
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  gaitlab::SimHardware hw(true);
+  hw.set_manual_clock(true);
+  gaitlab::BoardConfig config = gaitlab::default_board_config();
+  gaitlab::Firmware fw(hw, config);
+  CaptureLink link;
+  fw.attach(link);
+  fw.begin();
+  uint32_t now = 0;
+  for (size_t i = 0; i < size; ++i) {
+    fw.receive(0, data[i]);
+    if (i % 8 == 7) {
+      now += 3000;  // time passes, so the player and the watchdog run too
+      hw.advance_to(now);
+      fw.tick();
+    }
+  }
+  for (int id = 0; id < gaitlab::kServoCount; ++id) {
+    int angle = hw.command(id);
+    if (angle < config.servo_min[id] || angle > config.servo_max[id]) abort();
+  }
+  check_output(link.out);
+  return 0;
+}

@@ -1,0 +1,135 @@
+// The portable firmware: dispatcher, gait table and player, watchdog and servo limits.
+// loop() on the board calls Firmware::poll(), which never blocks.
+#pragma once
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gaitlab/codec.h"
+#include "gaitlab/hal.h"
+
+namespace gaitlab {
+
+// A joint table uploaded in chunks: table_begin, table_rows..., table_end.
+class GaitTable {
+ public:
+  const char* begin(int32_t steps, const int32_t* servo_ids, size_t columns);
+  const char* rows(int32_t first, const int32_t* angles, size_t count, const BoardConfig& cfg);
+  const char* end(int32_t crc);
+  bool ready() const { return ready_; }
+  int32_t steps() const { return steps_; }
+  int32_t next_step() const { return next_; }
+  size_t columns() const { return columns_; }
+  int servo(size_t column) const { return servo_[column]; }
+  int angle(int32_t step, size_t column) const { return cells_[step * columns_ + column]; }
+
+ private:
+  uint8_t cells_[kMaxTableCells] = {};
+  uint8_t servo_[kServoCount] = {};
+  int32_t steps_ = 0;
+  int32_t next_ = 0;
+  size_t columns_ = 0;
+  bool ready_ = false;
+};
+
+// Plays a table on the board's own clock: step k is applied at t0 + k * period.
+class Player {
+ public:
+  void start(uint32_t now, int32_t cycles, int32_t period_us, int32_t sample_every, int32_t steps);
+  void stop() { playing_ = false; }
+  bool playing() const { return playing_; }
+  // The step due at `now` (applied once), -1 if none; sets *done when the last step has run.
+  int32_t due(uint32_t now, bool* done);
+  uint32_t elapsed(uint32_t now) const { return now - t0_; }
+  bool sample_due(int32_t step) const { return step % sample_every_ == 0; }
+  int32_t total() const { return total_; }
+  int32_t late() const { return late_; }
+
+ private:
+  uint32_t t0_ = 0;
+  uint32_t last_ = 0;
+  int32_t period_ = 0;
+  int32_t sample_every_ = 1;
+  int32_t total_ = 0;
+  int32_t next_ = 0;
+  int32_t late_ = 0;
+  bool playing_ = false;
+};
+
+// Armed while servos are driven; fires when the host is silent longer than the timeout.
+class Watchdog {
+ public:
+  void feed(uint32_t now) { last_ = now; }
+  void arm(uint32_t now) { armed_ = true; last_ = now; }
+  void disarm() { armed_ = false; }
+  void set_timeout_ms(int32_t ms) { timeout_us_ = static_cast<uint32_t>(ms) * 1000u; }
+  bool armed() const { return armed_; }
+  bool expired(uint32_t now) const { return armed_ && now - last_ > timeout_us_; }
+  uint32_t silent_ms(uint32_t now) const { return (now - last_) / 1000u; }
+
+ private:
+  uint32_t last_ = 0;
+  uint32_t timeout_us_ = static_cast<uint32_t>(kDefaultWatchdogMs) * 1000u;
+  bool armed_ = false;
+};
+
+class Firmware {
+ public:
+  static const size_t kMaxLinks = 2;
+
+  Firmware(Hardware& hw, const BoardConfig& config);
+  // Add a serial port (USB, Bluetooth); replies go back to the port a command came from.
+  void attach(Link& link);
+  // Go to the rest pose; call once from setup().
+  void begin();
+  // Read what the ports have, run what they sent, advance the player and the watchdog.
+  void poll();
+  // Feed bytes as if they came from port `index` (tests and fuzzing).
+  void receive(size_t index, uint8_t byte);
+  void tick();
+
+  bool playing() const { return player_.playing(); }
+  bool watchdog_armed() const { return watchdog_.armed(); }
+  int servo_angle(int id) const { return servo_[id]; }
+
+ private:
+  struct Port {
+    Link* link;
+    Framer framer;
+    Fields fields;
+  };
+  struct Args {
+    int32_t value[kMaxFields];
+    size_t count;
+  };
+
+  void execute(Port& port);
+  bool check_args(Port& port, const CommandInfo& info, Args* args);
+  void dispatch(Port& port, int32_t command, const Args& a);
+  void dispatch_io(Port& port, int32_t command, const Args& a);
+  void dispatch_table(Port& port, int32_t command, const Args& a);
+  void refuse(Sink& sink, int32_t command, const char* reason);
+  void ack(Sink& sink, int32_t command);
+  void ack(Sink& sink, int32_t command, int32_t value);
+  const char* set_servo(int32_t id, int32_t angle);
+  const char* start_play(Port& port, const Args& a);
+  void play_step(int32_t step, uint32_t now);
+  void finish_play(uint32_t now);
+  void go_rest();
+  int32_t encoder(int id);
+
+  Hardware& hw_;
+  BoardConfig config_;
+  Port ports_[kMaxLinks];
+  size_t port_count_ = 0;
+  Sink* player_sink_ = nullptr;
+  Sink* watchdog_sink_ = nullptr;
+  GaitTable table_;
+  Player player_;
+  Watchdog watchdog_;
+  int32_t encoder_zero_[kEncoderCount] = {};
+  int32_t play_zero_[kEncoderCount] = {};
+  int servo_[kServoCount] = {};
+};
+
+}  // namespace gaitlab

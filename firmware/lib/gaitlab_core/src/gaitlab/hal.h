@@ -1,0 +1,49 @@
+// The small hardware layer the portable firmware runs on: the ESP32 board (src/main.cpp),
+// the host simulator (host/sim_hardware.h) and the unit tests each implement it.
+#pragma once
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gaitlab/codec.h"
+
+namespace gaitlab {
+
+struct ImuSample {
+  int32_t accel_mg[3];
+  int32_t gyro_ddps[3];  // 0.1 deg/s
+};
+
+class Hardware {
+ public:
+  virtual ~Hardware() {}
+  virtual uint32_t micros() = 0;  // wraps after ~71 minutes; all arithmetic is modular
+  virtual void write_servo(int id, int degrees) = 0;
+  virtual void write_led(int id, bool on) = 0;
+  virtual bool read_button(int id) = 0;
+  virtual int read_pot() = 0;                    // 0-255
+  virtual int32_t read_encoder(int id) = 0;      // raw quadrature count
+  virtual bool read_imu(ImuSample* out) = 0;     // false when no IMU is fitted
+  virtual bool imu_fitted() = 0;
+};
+
+// A serial port: USB or Bluetooth on the board, a pseudo-terminal on the host.
+class Link : public Sink {
+ public:
+  virtual int read() = 0;  // next byte, or -1 when none is waiting (never blocks)
+};
+
+// Per-board settings: the servo limits the board enforces whatever the host sends, and the
+// rest pose (legs lifted, seed report section 7.3).
+struct BoardConfig {
+  uint8_t servo_min[kServoCount];
+  uint8_t servo_max[kServoCount];
+  uint8_t rest_pose[kServoCount];
+};
+
+// Limits 0-180 (the servos' range, seed report section 7.1) and the legs lifted: servos 0-2
+// are left.1-3, 3-5 right.1-3, mounted mirror-image; 6-9 are spare mounts. Narrow the limits
+// here for a build whose legs cannot reach the full range.
+BoardConfig default_board_config();
+
+}  // namespace gaitlab

@@ -1,0 +1,190 @@
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "test_support.h"
+
+using namespace gaitlab;
+using gaitlab::testing::Bench;
+
+namespace {
+
+std::vector<std::string> lines(const std::string& out) {
+  std::vector<std::string> result;
+  size_t start = 0;
+  for (size_t end; (end = out.find(";\r\n", start)) != std::string::npos; start = end + 3) {
+    result.push_back(out.substr(start, end - start));
+  }
+  return result;
+}
+
+size_t count_prefix(const std::vector<std::string>& ls, const std::string& prefix) {
+  size_t n = 0;
+  for (const auto& l : ls) n += l.compare(0, prefix.size(), prefix) == 0;
+  return n;
+}
+
+// A 4-step, 2-servo table on servos 0 and 1: hip swings 60..120 while the knee is down.
+std::string upload_small_table() {
+  return "14,4,0,1;15,0,60,60,120,60;15,2,120,120,60,120;16,";
+}
+
+uint16_t small_table_crc() {
+  const uint8_t cells[] = {60, 60, 120, 60, 120, 120, 60, 120};
+  return crc16(0xFFFF, cells, sizeof cells);
+}
+
+}  // namespace
+
+TEST(Firmware, BootsIntoTheRestPoseWithTheWatchdogDisarmed) {
+  Bench b;
+  BoardConfig cfg = default_board_config();
+  for (int id = 0; id < kServoCount; ++id) EXPECT_EQ(b.hw.command(id), cfg.rest_pose[id]);
+  EXPECT_FALSE(b.fw.watchdog_armed());
+}
+
+TEST(Firmware, SetServoDrivesTheServoAndArmsTheWatchdog) {
+  Bench b;
+  EXPECT_EQ(b.send("3,2,45;"), "");
+  EXPECT_EQ(b.hw.command(2), 45);
+  EXPECT_TRUE(b.fw.watchdog_armed());
+}
+
+TEST(Firmware, RefusedCommandsAreNotExecuted) {
+  Bench b;
+  b.send("3,2,181;");
+  b.send(std::string(300, '9') + "3,2,10;");  // an over-long message whose tail is a valid command
+  EXPECT_EQ(b.hw.command(2), 90);
+  EXPECT_FALSE(b.fw.watchdog_armed());
+}
+
+TEST(Watchdog, FiresAfterHostSilenceAndGoesToRest) {
+  Bench b;
+  b.send("26,200;3,0,30;");
+  b.run_until(150000);
+  EXPECT_EQ(b.hw.command(0), 30);
+  b.send("27;");  // a ping feeds it
+  b.run_until(300000);
+  EXPECT_EQ(b.hw.command(0), 30);
+  b.run_until(600000);
+  EXPECT_EQ(b.hw.command(0), 90);
+  std::vector<std::string> out = lines(b.link.take());
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].substr(0, 3), "28,");
+  EXPECT_FALSE(b.fw.watchdog_armed());
+}
+
+TEST(Watchdog, StaysQuietAtRest) {
+  Bench b;
+  b.send("26,100;3,0,30;21;");
+  b.link.take();
+  b.run_until(2000000);
+  EXPECT_EQ(b.link.take(), "");
+}
+
+TEST(Player, PlaysOnTheBoardClockAndReportsFinalCounts) {
+  Bench b;
+  std::string crc = std::to_string(small_table_crc());
+  ASSERT_EQ(b.send(upload_small_table() + crc + ";"), "13,14,4;\r\n13,15,2;\r\n13,15,4;\r\n13,16,4;\r\n");
+  EXPECT_EQ(b.send("17,2,25000,1;"), "13,17,8;\r\n18,0,0,0,0;\r\n");
+  EXPECT_TRUE(b.fw.playing());
+  for (uint32_t t = 0; t <= 200000; t += 100) {
+    b.hw.advance_to(t);
+    b.fw.poll();
+    if (t % 100000 == 0) b.link.input += "27;";
+  }
+  std::vector<std::string> out = lines(b.link.take());
+  EXPECT_EQ(count_prefix(out, "18,"), 7u);  // steps 1-7
+  EXPECT_EQ(out[0], "18,25000,1,0,0");
+  ASSERT_EQ(count_prefix(out, "19,"), 1u);
+  EXPECT_EQ(out.back().substr(0, 12), "19,200000,8,");
+  EXPECT_FALSE(b.fw.playing());
+  EXPECT_EQ(b.hw.command(1), 160);  // back at rest, legs lifted
+}
+
+TEST(Player, RefusesInterferenceWhilePlayingButStopWorks) {
+  Bench b;
+  b.send(upload_small_table() + std::to_string(small_table_crc()) + ";");
+  b.send("17,10,25000,4;");
+  EXPECT_EQ(b.send("3,0,90;"), "0,3,busy playing: send stop first;\r\n");
+  EXPECT_EQ(b.send("14,4,0;"), "0,14,busy playing: send stop first;\r\n");
+  EXPECT_EQ(b.send("20;"), "13,20;\r\n");
+  EXPECT_FALSE(b.fw.playing());
+  EXPECT_EQ(b.hw.command(0), 90);
+}
+
+TEST(Player, WatchdogStopsAPlayWhoseHostWentSilent) {
+  Bench b;
+  b.send("26,100;" + upload_small_table() + std::to_string(small_table_crc()) + ";17,100,25000,100;");
+  b.link.take();
+  b.run_until(300000);
+  EXPECT_FALSE(b.fw.playing());
+  std::vector<std::string> out = lines(b.link.take());
+  EXPECT_EQ(count_prefix(out, "28,"), 1u);
+  EXPECT_EQ(count_prefix(out, "19,"), 0u);
+}
+
+TEST(Player, AfterAStallPlaysEveryStepAndCountsTheLateOnes) {
+  Bench b;
+  b.send(upload_small_table() + std::to_string(small_table_crc()) + ";17,1,25000,1;");
+  b.link.take();
+  b.hw.advance_to(80000);  // the loop stalled for three periods
+  b.fw.poll();
+  b.fw.poll();  // the clock has not moved: no second step in the same microsecond
+  b.run_until(100000);
+  std::vector<std::string> out = lines(b.link.take());
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[0], "18,80000,1,0,0");
+  EXPECT_EQ(out[1], "18,80100,2,0,0");
+  EXPECT_EQ(out[2], "18,80200,3,0,0");
+  EXPECT_EQ(out[3].substr(0, 12), "19,100000,4,");
+  EXPECT_EQ(out[3].substr(out[3].size() - 2), ",2");  // steps 1 and 2 were more than a period late
+}
+
+TEST(Player, AFullSizeTableFitsAndTheLegsMoveTheWheels) {
+  Bench b;
+  std::string up = "14,200,0,1,2,3,4,5;";
+  std::vector<uint8_t> cells;
+  for (int s = 0; s < 200; ++s) {
+    int hip = s < 100 ? 60 + s * 60 / 100 : 120 - (s - 100) * 60 / 100;
+    int knee = s < 100 ? 160 : 60;  // lifted on the way forward, down on the way back
+    uint8_t row[6] = {static_cast<uint8_t>(hip), static_cast<uint8_t>(knee), 90,
+                      static_cast<uint8_t>(180 - hip), static_cast<uint8_t>(180 - knee), 90};
+    cells.insert(cells.end(), row, row + 6);
+  }
+  for (int s = 0; s < 200; s += 8) {
+    up += "15," + std::to_string(s);
+    for (int i = s * 6; i < (s + 8) * 6; ++i) up += "," + std::to_string(cells[i]);
+    up += ";";
+  }
+  up += "16," + std::to_string(crc16(0xFFFF, cells.data(), cells.size())) + ";";
+  std::string acks = b.send(up);
+  EXPECT_NE(acks.find("13,16,200;"), std::string::npos) << acks;
+  b.send("17,1,25000,50;");
+  for (uint32_t t = 0; t <= 5000000; t += 100000) {
+    b.run_until(t);
+    b.link.input += "27;";
+  }
+  std::vector<std::string> out = lines(b.link.take());
+  ASSERT_EQ(count_prefix(out, "19,"), 1u);
+  int left = 0, right = 0, late = -1;
+  sscanf(out.back().c_str(), "19,%*d,%*d,%d,%d,%d", &left, &right, &late);
+  EXPECT_GT(left, 50);
+  EXPECT_GT(right, 50);
+  EXPECT_EQ(late, 0);
+}
+
+TEST(Encoders, ResetZeroesTheCounts) {
+  Bench b;
+  b.send("3,1,60;3,0,60;");
+  b.run_until(200000);
+  b.send("3,0,120;");
+  b.run_until(400000);
+  b.send("27;3,0,60;");
+  b.run_until(600000);
+  std::string before = b.send("9,0;");
+  EXPECT_NE(before, "10,0;\r\n");
+  b.send("23;");
+  EXPECT_EQ(b.send("9,0;"), "10,0;\r\n");
+}

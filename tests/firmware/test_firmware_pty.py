@@ -1,0 +1,77 @@
+"""The host-built firmware over a real pseudo-terminal: the shared wire vectors, garbage, the watchdog."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+import serial
+from firmware_support import load_vectors
+
+HELLO_RETURN = b"2;\r\n"
+
+
+def exchange(port: serial.Serial, request: bytes, expected_len: int, timeout_s: float = 2.0) -> bytes:
+    """Send ``request`` then ``hello``; return what came back before the hello's answer."""
+    port.write(request + b"1;")
+    got, deadline = b"", time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not (len(got) >= expected_len + 4 and got.endswith(HELLO_RETURN)):
+        got += port.read(max(1, port.in_waiting))
+    assert got.endswith(HELLO_RETURN), f"no answer to hello after {request!r}: {got!r}"
+    return got[:-len(HELLO_RETURN)]
+
+
+@pytest.fixture
+def port(sim):
+    with serial.Serial(str(sim.link), 115200, timeout=0.05) as handle:
+        yield handle
+
+
+@pytest.mark.parametrize("row", load_vectors("exchange"), ids=lambda r: r[0][:40].decode("latin-1"))
+def test_fresh_board_answers_the_shared_vectors(port, row):
+    request, reply = row
+    assert exchange(port, request, len(reply)) == reply
+
+
+def test_random_garbage_is_answered_and_the_board_still_works(port):
+    garbage = os.urandom(2000).replace(b";", b"") + b";"
+    port.write(garbage)
+    time.sleep(0.2)
+    port.reset_input_buffer()
+    assert exchange(port, b"", 0) == b""
+    assert exchange(port, b"11;", 30).startswith(b"12,gaitlab-fw,1,")
+
+
+def test_over_long_tail_is_never_executed(port):
+    # With a 64-byte buffer the tail "3,0,20" would run as a command; here it must not.
+    reply = exchange(port, b"1" * 300 + b"3,0,20;" + b"9,0;", 60)
+    assert reply.startswith(b"0,-1,message too long")
+    assert reply.endswith(b"10,0;\r\n")
+    assert b"set_servo" not in reply
+
+
+def test_watchdog_fires_when_the_host_goes_silent_and_the_legs_rest(port):
+    assert exchange(port, b"26,200;", 12) == b"13,26,200;\r\n"
+    port.write(b"3,1,30;")
+    time.sleep(0.6)
+    got = port.read(port.in_waiting or 1)
+    assert got.startswith(b"28,"), got
+    assert 200 <= int(got[3:got.index(b";")]) < 600
+    time.sleep(0.5)
+    assert port.read(port.in_waiting or 1) == b""  # at rest the watchdog stays quiet
+
+
+def test_board_plays_on_its_own_clock(port):
+    request = b"26,5000;14,2,0,1;15,0,90,90,80,80;16,21525;"  # a long watchdog: pings may lag on a busy machine
+    assert exchange(port, request, 40).endswith(b"13,16,2;\r\n")
+    port.write(b"17,10,10000,1;")
+    got, deadline = b"", time.monotonic() + 5
+    while not any(m.startswith(b"19,") for m in got.split(b";\r\n")) and time.monotonic() < deadline:
+        got += port.read(max(1, port.in_waiting))  # waits up to 50 ms
+        port.write(b"27;")
+    samples = [m for m in got.split(b";\r\n") if m.startswith(b"18,")]
+    assert len(samples) == 20, got
+    lateness_us = [int(s.split(b",")[1]) - 10000 * int(s.split(b",")[2]) for s in samples]
+    assert sorted(lateness_us)[10] < 1000, lateness_us  # median: the board's 0.2 ms loop
+    assert all(0 <= late < 20000 for late in lateness_us), lateness_us

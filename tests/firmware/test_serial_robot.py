@@ -1,0 +1,189 @@
+"""SerialRobot against the host-built firmware on a pty: play and stream trials, link faults, errors."""
+
+from __future__ import annotations
+
+import errno
+import os
+import select
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+import serial
+
+from gaitlab.checks import check_robot, sample_table
+from gaitlab.contracts import JointTable, Protocol
+from gaitlab.errors import RobotError
+from gaitlab.plugins.robots.serial import SerialConfig, SerialRobot
+from gaitlab.plugins.robots.serial.link import port_error
+from gaitlab.plugins.robots.serial.robot import JOINTS
+
+FAST = Protocol(steps=20, step_period_s=0.02, cycles=2, rest_s=0.0)
+
+
+def walking_table(steps: int) -> JointTable:
+    """Hips swing back while the knees are down, forward while lifted: the simulated wheels turn."""
+    u = np.arange(steps) / steps
+    hip = 90 + 30 * np.cos(2 * np.pi * u)
+    knee_down = np.where(np.sin(2 * np.pi * u) > 0, 70.0, 110.0)
+    angles = np.column_stack([hip, knee_down, np.full(steps, 90.0), 180 - hip, 180 - knee_down, np.full(steps, 90.0)])
+    return JointTable(angles, JOINTS)
+
+
+def robot_on(sim, **overrides) -> SerialRobot:
+    return SerialRobot(SerialConfig(port=str(sim.link), backoff_s=0.1, **overrides))
+
+
+def test_play_mode_trial(sim):
+    with robot_on(sim) as robot:
+        assert robot.describe()["firmware"] == "gaitlab-fw"
+        tel = robot.run_trial(walking_table(20), FAST, 0)
+    assert tel.command_deg.shape == (40, 6)
+    assert np.allclose(tel.command_deg, np.tile(np.rint(walking_table(20).angles), (2, 1)))
+    assert tel.encoder_counts.dtype.kind == "i" and tel.encoder_counts.shape == (41, 2)
+    assert tel.encoder_t[-1] == pytest.approx(FAST.gait_s, abs=0.005)
+    assert np.abs(tel.command_t - np.arange(40) * 0.02).max() < 0.02  # the board's clock
+    left, right = tel.final_counts
+    assert left > 20 and right > 20
+    assert tel.info["link_faults"] == [] and tel.info["attempts"] == 1
+    assert tel.signals["imu"].values.shape[1] == 6
+
+
+def test_stream_mode_trial(sim):
+    with robot_on(sim, mode="stream") as robot:
+        tel = robot.run_trial(walking_table(20), FAST, 0)
+    assert tel.command_deg.shape == (40, 6)
+    assert tel.info["clock"] == "host"
+    assert len(tel.encoder_t) >= 20
+    assert min(tel.final_counts) > 20
+
+
+@pytest.mark.parametrize("mode", ["play", "stream"])
+def test_conformance_over_the_pty(sim, mode):
+    check_robot(robot_on(sim, mode=mode), sample_table(JOINTS, 20),
+                Protocol(steps=20, step_period_s=0.005, cycles=1, rest_s=0.0))
+
+
+def test_full_size_table_fits_and_plays(sim):
+    protocol = Protocol(steps=200, step_period_s=0.005, cycles=1, rest_s=0.0)
+    with robot_on(sim) as robot:
+        tel = robot.run_trial(walking_table(200), protocol, 0)
+    assert tel.info["steps_played"] == 200
+    assert tel.command_deg.shape == (200, 6)
+    assert np.all(np.diff(tel.command_t) > 0)
+
+
+def test_firmware_killed_mid_trial_is_retried_and_nothing_is_lost(sim):
+    protocol = Protocol(steps=20, step_period_s=0.02, cycles=3, rest_s=0.0)
+    with robot_on(sim, reconnect_attempts=12, backoff_max_s=1.0) as robot:
+        first = robot.run_trial(walking_table(20), protocol, 0)
+
+        def crash_and_restart():
+            time.sleep(0.4)
+            sim.kill()
+            time.sleep(0.6)
+            sim.start()
+
+        thread = threading.Thread(target=crash_and_restart)
+        thread.start()
+        try:
+            second = robot.run_trial(walking_table(20), protocol, 1)
+        finally:
+            thread.join()  # so the fixture stops the restarted simulator
+    assert first.command_deg.shape == (60, 6)
+    assert second.info["attempts"] >= 2
+    assert "lost the link" in second.info["link_faults"][0]["fault"] or "silent" in second.info["link_faults"][0]["fault"]
+    assert second.info["link_faults"][0]["recovery"].startswith("reconnect")
+    assert second.command_deg.shape == (60, 6)  # the retried trial is whole
+
+
+def test_silent_board_is_detected_and_the_trial_retried(sim):
+    protocol = Protocol(steps=20, step_period_s=0.02, cycles=2, rest_s=0.0)
+    with robot_on(sim, silence_s=0.3) as robot:
+        def freeze():
+            time.sleep(0.3)
+            sim.proc.send_signal(signal.SIGSTOP)  # out of radio range: the port stays open, nothing comes
+            time.sleep(1.0)
+            sim.proc.send_signal(signal.SIGCONT)
+
+        thread = threading.Thread(target=freeze)
+        thread.start()
+        try:
+            tel = robot.run_trial(walking_table(20), protocol, 0)
+        finally:
+            thread.join()
+    assert any("silent" in f["fault"] or "watchdog" in f["fault"] for f in tel.info["link_faults"])
+    assert tel.command_deg.shape == (40, 6)
+
+
+def test_garbage_on_the_line_garbles_a_command_and_the_trial_is_retried(sim):
+    with robot_on(sim) as robot:
+        with serial.Serial(str(sim.link), timeout=0) as noise:  # a second writer on the line
+            noise.write(b"\x00\xffgarbage\x7f")  # left half-received in the board
+            time.sleep(0.05)
+        tel = robot.run_trial(walking_table(20), FAST, 0)
+    assert len(tel.info["link_faults"]) == 1
+    assert "malformed" in tel.info["link_faults"][0]["fault"]
+    assert tel.command_deg.shape == (40, 6)
+
+
+def test_host_refuses_angles_outside_its_limits(sim):
+    limits = [170] * 10
+    with robot_on(sim, servo_max_deg=limits) as robot:
+        table = JointTable(np.full((4, 6), 175.0), JOINTS)
+        with pytest.raises(RobotError, match=r"left\.1 \(servo 0\) at 175 deg is outside its limits \[0, 170\]"):
+            robot.run_trial(table, FAST, 0)
+
+
+def test_missing_port_lists_the_ports_that_exist(tmp_path):
+    with pytest.raises(RobotError, match=r"serial port .*nope does not exist; (ports present|no serial ports)"):
+        SerialRobot(SerialConfig(port=str(tmp_path / "nope"), reconnect_attempts=0)).connect()
+
+
+def test_permission_denied_says_how_to_fix_it():
+    message = str(port_error("/dev/ttyUSB0", serial.SerialException(errno.EACCES, "Permission denied")))
+    assert "permission denied opening /dev/ttyUSB0" in message and "dialout" in message
+
+
+class FakeBoard:
+    """A pty whose 'board' answers identify with ``answer`` (None: never answers)."""
+
+    def __init__(self, answer: bytes | None):
+        self.answer = answer
+        self.master, self.slave = os.openpty()
+        self.path = os.ttyname(self.slave)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._serve)
+        self.thread.start()
+
+    def _serve(self) -> None:
+        buffer = b""
+        while not self.stop.is_set():
+            if not select.select([self.master], [], [], 0.02)[0]:
+                continue
+            buffer += os.read(self.master, 256)
+            if b"11;" in buffer and self.answer is not None:
+                os.write(self.master, self.answer)
+                buffer = b""
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join()  # before closing, so its fd number cannot be reused under it
+        os.close(self.master)
+        os.close(self.slave)
+
+
+@pytest.mark.parametrize("answer, match", [
+    (None, "no gaitlab firmware answered on .* within 0.5 s; check that the board is powered and flashed"),
+    (b"12,other-fw,1,10,6000,0;\r\n", "runs firmware 'other-fw', not 'gaitlab-fw'; flash the gaitlab firmware"),
+    (b"12,gaitlab-fw,7,10,6000,0;\r\n", "speaks protocol version 7, this gaitlab speaks 1"),
+])
+def test_wrong_or_no_firmware_is_refused_clearly(answer, match):
+    board = FakeBoard(answer)
+    try:
+        with pytest.raises(RobotError, match=match):
+            SerialRobot(SerialConfig(port=board.path, connect_timeout_s=0.5)).connect()
+    finally:
+        board.close()
