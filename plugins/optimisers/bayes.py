@@ -1,0 +1,237 @@
+"""Bayesian optimisation (seed report section 8.3, Algorithm 4), noise-aware.
+
+A Gaussian process (:mod:`._gp`: Matern 5/2, a length scale per parameter, learned noise,
+standardised targets; circular parameters embedded on a circle) models the fitness. The first
+``initial`` asks are a scrambled Sobol design; after that each ask maximises expected
+improvement over the unit cube: ``candidates`` quasi-random points plus perturbations of the
+best points are screened, and the best few are polished together by L-BFGS-B on log-EI with
+its analytic gradient.
+
+Noise: improvement is measured against the best *posterior mean* at an evaluated policy, and
+:meth:`BayesOptimiser.recommend` returns that policy (basis ``"posterior mean"``), not the
+luckiest single observation; :meth:`BayesOptimiser.best_observed` gives the latter so a run can
+record both.
+
+Cost: hyperparameters are refitted on every tell while there are few observations, then every
+``refit_every`` tells, on at most ``fit_points`` observations; between refits a tell only
+re-conditions the GP. Everything an ask computes is a pure function of the seed and the tells
+so far, and refits happen inside ``tell``: replaying the same tells into a fresh optimiser with
+the same seed reproduces the same asks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab.contracts import Optimiser, Recommendation
+from gaitlab.hookspecs import hookimpl
+from gaitlab.settings import setting
+
+from . import _gp
+
+
+@dataclass
+class BayesConfig:
+    initial: int = setting(10, low=1, high=10_000, help="quasi-random (Sobol) policies before the model is used")
+    candidates: int = setting(1024, low=16, high=1_000_000, help="quasi-random points screened per ask")
+    local: int = setting(256, low=0, high=1_000_000, help="perturbations of the best policies screened per ask")
+    polish: int = setting(5, low=0, high=100, help="best screened points polished by L-BFGS-B")
+    dense: int = setting(20, low=1, high=10_000, help="refit the hyperparameters on every tell up to this many trials")
+    refit_every: int = setting(5, low=1, high=10_000, help="then refit every this many tells")
+    fit_points: int = setting(150, low=10, high=100_000, help="at most this many observations in a hyperparameter fit")
+    restarts: int = setting(1, low=0, high=100, help="random restarts of each hyperparameter fit (plus the warm start)")
+
+
+class BayesOptimiser(Optimiser):
+    """Gaussian-process Bayesian optimisation with expected improvement, noise-aware."""
+
+    name = "bayes"
+    Config = BayesConfig
+
+    def __init__(self, space, config=None, seed: int = 0):
+        super().__init__(space, config, seed)
+        self.embedding = _gp.Embedding(space.periods)
+        self.prior = _gp.Prior()
+        self.hyper: _gp.Hyper | None = None
+        self._posterior: _gp.Posterior | None = None
+        self._fitted_at = 0
+        self._cache: tuple[int, np.ndarray] | None = None
+        self._design = _sobol(space.dimension, self.config.initial, self.rng)
+
+    # ------------------------------------------------------------------ ask / tell
+
+    def ask(self) -> np.ndarray:
+        n = len(self.history)
+        if self._cache is None or self._cache[0] != n:
+            with _gp.single_threaded():
+                self._cache = (n, self._next(n))
+        return self._cache[1].copy()
+
+    def _next(self, n: int) -> np.ndarray:
+        if n < len(self._design):
+            return self._design[n].copy()
+        post = self.posterior()
+        rng = np.random.default_rng([self.seed, n])   # per-ask randomness: a function of (seed, n)
+        return maximise_ei(post, self._incumbent(post), rng, self.config, len(self.history))
+
+    def _tell(self, policy: np.ndarray, value: float) -> None:
+        self._posterior = None
+        n = len(self.history)
+        if n >= 2 and (n <= self.config.dense or n - self._fitted_at >= self.config.refit_every):
+            with _gp.single_threaded():
+                self._refit(n)
+
+    # ------------------------------------------------------------------ model
+
+    def _data(self) -> tuple[np.ndarray, np.ndarray]:
+        x = np.array([p for p, _ in self.history])
+        y = np.array([v for _, v in self.history])
+        scale = y.std()
+        return x, (y - y.mean()) / (scale if scale > 0 else 1.0)
+
+    def _refit(self, n: int) -> None:
+        x, y = self._data()
+        rng = np.random.default_rng([self.seed, n, 1])
+        if n > self.config.fit_points:
+            keep = np.sort(rng.choice(n, self.config.fit_points, replace=False))
+            x, y = x[keep], y[keep]
+        d = self.space.dimension
+        mode, sd = self.prior.mode(d), self.prior.sd(d)
+        starts = [mode if self.hyper is None else self.hyper.vector()]
+        starts += [mode + sd * rng.standard_normal(d + 2) * 0.5 for _ in range(self.config.restarts)]
+        self.hyper = _gp.fit_hyper(self.embedding.features(x), y, self.embedding, self.prior, starts)
+        self._fitted_at = n
+
+    def posterior(self) -> _gp.Posterior:
+        """The GP conditioned on every observation (standardised targets)."""
+        if self._posterior is None:
+            hyper = self.hyper or _gp.Hyper.of(self.prior.mode(self.space.dimension))
+            x, y = self._data()
+            with _gp.single_threaded():
+                self._posterior = _gp.Posterior(x, y, hyper, self.embedding)
+        return self._posterior
+
+    def _incumbent(self, post: _gp.Posterior) -> float:
+        return float(post.mean_at_data().max())
+
+    # ------------------------------------------------------------------ recommendation
+
+    def posterior_means(self) -> np.ndarray:
+        """The model's mean fitness at each evaluated policy, in fitness units."""
+        y = np.array([v for _, v in self.history])
+        scale = y.std() if y.std() > 0 else 1.0
+        return y.mean() + scale * self.posterior().mean_at_data()
+
+    def recommend(self) -> Recommendation:
+        """The evaluated policy with the best posterior mean (robust to one lucky trial)."""
+        if len(self.history) < 2:
+            return super().recommend()
+        means = self.posterior_means()
+        best = int(np.argmax(means))
+        lucky = self.best_observed()
+        basis = f"posterior mean (best observed: {lucky.estimate:.6g} at trial index {self._lucky_index()})"
+        return Recommendation(self.history[best][0].copy(), float(means[best]), basis)
+
+    def best_observed(self) -> Recommendation:
+        """The luckiest single observation, for the record next to :meth:`recommend`."""
+        return super().recommend()
+
+    def _lucky_index(self) -> int:
+        return int(np.argmax([v for _, v in self.history]))
+
+
+# ----------------------------------------------------------------------------- acquisition
+
+
+def maximise_ei(post: _gp.Posterior, best: float, rng: np.random.Generator, config: BayesConfig,
+                n: int) -> np.ndarray:
+    """argmax of log-EI over [0,1]^d: screen many points, then polish the best few jointly."""
+    d = post.x.shape[1]
+    screened = _candidates(post, rng, config, n, d)
+    score = log_ei(*post.predict(screened), best)
+    top = screened[np.argsort(-score)[:config.polish]]
+    if len(top) == 0:
+        return screened[int(np.argmax(score))]
+    polished = _polish(post, top, best)
+    final = np.vstack([polished, screened[[int(np.argmax(score))]]])
+    return np.clip(final[int(np.argmax(log_ei(*post.predict(final), best)))], 0.0, 1.0)
+
+
+def _candidates(post: _gp.Posterior, rng: np.random.Generator, config: BayesConfig, n: int,
+                d: int) -> np.ndarray:
+    """Sobol points (fewer as n grows, to bound the cost) plus Gaussian moves of the best points."""
+    count = int(np.clip(2 ** 19 // max(n, 1), 128, config.candidates))
+    glob = _sobol(d, count, rng)
+    mean = post.mean_at_data()
+    elite = post.x[np.argsort(-mean)[:max(1, min(5, len(mean)))]]
+    picks = elite[rng.integers(len(elite), size=config.local)]
+    steps = rng.standard_normal((config.local, d)) * rng.choice([0.02, 0.05, 0.15], size=(config.local, 1))
+    return np.vstack([glob, np.clip(picks + steps, 0.0, 1.0)])
+
+
+def _polish(post: _gp.Posterior, starts: np.ndarray, best: float) -> np.ndarray:
+    """L-BFGS-B on the sum of log-EI over all starts at once (the problems are separable)."""
+    from scipy.optimize import minimize
+
+    shape = starts.shape
+
+    def objective(flat: np.ndarray) -> tuple[float, np.ndarray]:
+        mean, var, dmean, dvar = post.predict_grad(flat.reshape(shape))
+        value, d_mean, d_var = log_ei_grad(mean, var, best)
+        grad = d_mean[:, None] * dmean + d_var[:, None] * dvar
+        return -float(value.sum()), -grad.ravel()
+
+    res = minimize(objective, starts.ravel(), jac=True, method="L-BFGS-B",
+                   bounds=[(0.0, 1.0)] * starts.size, options={"maxiter": 50})
+    return np.clip(res.x.reshape(shape), 0.0, 1.0)
+
+
+def _log_h(z: np.ndarray) -> np.ndarray:
+    """log(z Phi(z) + phi(z)), stable far into the lower tail (Ament et al. 2023)."""
+    from scipy.special import erfcx, ndtr
+
+    z = np.asarray(z, dtype=float)
+    out = np.empty_like(z)
+    upper = z > -1.0
+    zu = z[upper]
+    out[upper] = np.log(zu * ndtr(zu) + np.exp(-0.5 * zu * zu) / np.sqrt(2 * np.pi))
+    zl = np.maximum(z[~upper], -1e8)
+    a = np.log(erfcx(-zl / np.sqrt(2)) * np.abs(zl)) + 0.5 * np.log(np.pi / 2)
+    log1mexp = np.where(a > -np.log(2), np.log(-np.expm1(a)), np.log1p(-np.exp(a)))
+    out[~upper] = -0.5 * zl * zl - 0.5 * np.log(2 * np.pi) + log1mexp
+    return out
+
+
+def log_ei(mean: np.ndarray, var: np.ndarray, best: float) -> np.ndarray:
+    """log expected improvement over ``best`` of a Gaussian N(mean, var)."""
+    sd = np.sqrt(var)
+    return np.log(sd) + _log_h((mean - best) / sd)
+
+
+def log_ei_grad(mean: np.ndarray, var: np.ndarray, best: float) -> tuple[np.ndarray, ...]:
+    """log-EI and its derivatives with respect to the mean and the variance."""
+    from scipy.special import log_ndtr
+
+    sd = np.sqrt(var)
+    z = (mean - best) / sd
+    lh = _log_h(z)
+    d_mean = np.exp(log_ndtr(z) - lh) / sd                       # Phi / (sd h)
+    d_sd = np.exp(-0.5 * z * z - 0.5 * np.log(2 * np.pi) - lh) / sd   # phi / (sd h)
+    return np.log(sd) + lh, d_mean, d_sd / (2.0 * sd)
+
+
+def _sobol(d: int, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` points of a scrambled Sobol sequence seeded from ``rng``."""
+    from scipy.stats import qmc
+
+    if count <= 0:
+        return np.empty((0, d))
+    sampler = qmc.Sobol(d, scramble=True, seed=rng)
+    return sampler.random_base2(int(np.ceil(np.log2(count))))[:count]
+
+
+@hookimpl
+def gaitlab_optimisers():
+    return [BayesOptimiser]

@@ -1,0 +1,78 @@
+"""CMA-ES through pycma's ask/tell, bounded to the unit cube.
+
+pycma asks a whole population at once; here each ``ask`` hands out the next member and the
+tell that completes the population passes it to pycma and asks the next one. pycma samples
+through this optimiser's own generator (its ``randn`` option), never numpy's global state, so
+the same seed and the same tells give the same asks. When pycma's stopping rules fire (a flat
+or collapsed search) it restarts from a random policy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gaitlab.contracts import Optimiser
+from gaitlab.hookspecs import hookimpl
+from gaitlab.settings import setting
+
+
+@dataclass
+class CmaesConfig:
+    sigma0: float = setting(0.3, low=1e-6, high=10.0, help="initial step size in unit-cube units")
+    popsize: int = setting(0, low=0, high=100_000, help="population size; 0 = pycma's default 4 + 3 ln d")
+    start: str = setting("centre", choices=("centre", "random"), help="first mean: the cube's centre or random")
+
+
+class CmaesOptimiser(Optimiser):
+    """Covariance matrix adaptation evolution strategy (pycma), bounds [0, 1]."""
+
+    name = "cmaes"
+    Config = CmaesConfig
+
+    def __init__(self, space: Any, config: Any = None, seed: int = 0):
+        super().__init__(space, config, seed)
+        self.restarts = 0
+        start = np.full(space.dimension, 0.5) if self.config.start == "centre" else self.random_policy()
+        self._new_strategy(start)
+
+    def _new_strategy(self, start: np.ndarray) -> None:
+        import cma
+
+        options = {"bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0,
+                   "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
+        if self.config.popsize:
+            options["popsize"] = self.config.popsize
+        self.es = cma.CMAEvolutionStrategy(start, self.config.sigma0, options)
+        self._next_population()
+
+    def _next_population(self) -> None:
+        self._batch = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in self.es.ask()]
+        self._told: list[np.ndarray] = []
+        self._losses: list[float] = []
+
+    @property
+    def popsize(self) -> int:
+        return self.es.popsize
+
+    def ask(self) -> np.ndarray:
+        return self._batch[len(self._told)].copy()
+
+    def _tell(self, policy: np.ndarray, value: float) -> None:
+        self._told.append(policy)
+        self._losses.append(-value)          # pycma minimises
+        if len(self._told) < len(self._batch):
+            return
+        self.es.tell(self._told, self._losses)
+        if self.es.stop():
+            self.restarts += 1
+            self._new_strategy(self.random_policy())
+        else:
+            self._next_population()
+
+
+@hookimpl
+def gaitlab_optimisers():
+    return [CmaesOptimiser]

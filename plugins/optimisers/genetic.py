@@ -1,0 +1,106 @@
+"""Simple genetic optimisation (seed report section 8.2, Algorithm 3).
+
+Algorithm 3 as ask/tell:
+
+1. ``population`` random policies; the first ``population`` asks are these members in order.
+2. When every member has a fitness, one generation runs (inside the tell that completed it):
+   the two best members are the parents; the child is the first ``p`` parameters of parent 1
+   and the rest of parent 2, with ``p`` uniform in {0, ..., n}; the child replaces the worst
+   member; then ``mutated`` distinct random members (the child may be one) each get
+   ``round(mutation_share * n)`` distinct random parameters moved by N(theta, variance),
+   clipped to [0, 1].
+3. The next asks are the members that changed (the child and the mutated members, in index
+   order); the others keep their fitness, which is what "evaluate all" returns for them when
+   re-measuring is not worth a trial. Then the next generation runs, and so on.
+
+A tell stores the told policy in the member it answers, so the population always holds what
+was evaluated. All randomness is drawn at construction and inside tells, so the same seed and
+the same tells give the same asks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gaitlab.contracts import Optimiser
+from gaitlab.hookspecs import hookimpl
+from gaitlab.settings import setting
+
+
+@dataclass
+class GeneticConfig:
+    population: int = setting(10, low=3, high=100_000, help="members of the population")
+    mutated: int = setting(4, low=0, high=100_000, help="members mutated per generation (at most the population)")
+    mutation_share: float = setting(0.5, low=0.0, high=1.0, help="share of a mutated member's parameters changed")
+    variance: float = setting(0.3, low=0.0, high=100.0, help="variance sigma^2 of the Gaussian mutation")
+
+
+@dataclass
+class Generation:
+    """What one generation did, for the record and for tests."""
+
+    parents: tuple[int, int]
+    point: int
+    replaced: int
+    child: np.ndarray
+    mutations: list[tuple[int, np.ndarray, np.ndarray]] = field(default_factory=list)  # (member, indices, steps)
+
+
+class GeneticOptimiser(Optimiser):
+    """Algorithm 3: crossover of the two best into the worst, then random Gaussian mutations."""
+
+    name = "genetic"
+    Config = GeneticConfig
+
+    def __init__(self, space: Any, config: Any = None, seed: int = 0):
+        super().__init__(space, config, seed)
+        size = self.config.population
+        self.population = self.rng.random((size, space.dimension))
+        self.fitness = np.full(size, np.nan)
+        self.queue: list[int] = list(range(size))
+        self.generations: list[Generation] = []
+
+    def ask(self) -> np.ndarray:
+        return self.population[self.queue[0]].copy()
+
+    def _tell(self, policy: np.ndarray, value: float) -> None:
+        member = self.queue.pop(0)
+        self.population[member] = policy
+        self.fitness[member] = value
+        if not self.queue:
+            self.queue = self._generation()
+
+    def _generation(self) -> list[int]:
+        """One pass of Algorithm 3's loop body; returns the members to evaluate next."""
+        order = np.argsort(-self.fitness, kind="stable")
+        first, second, worst = int(order[0]), int(order[1]), int(order[-1])
+        n = self.space.dimension
+        point = int(self.rng.integers(0, n + 1))
+        child = np.concatenate([self.population[first][:point], self.population[second][point:]])
+        self.population[worst] = child
+        record = Generation((first, second), point, worst, child.copy(), self._mutate())
+        self.generations.append(record)
+        changed = sorted({worst, *(m for m, _, _ in record.mutations)})
+        self.fitness[changed] = np.nan
+        return changed
+
+    def _mutate(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        size, n = self.population.shape
+        count = min(self.config.mutated, size)
+        genes = int(round(self.config.mutation_share * n))
+        sigma = np.sqrt(self.config.variance)
+        done = []
+        for member in self.rng.choice(size, size=count, replace=False):
+            idx = np.sort(self.rng.choice(n, size=genes, replace=False))
+            steps = self.rng.normal(0.0, sigma, size=genes)
+            self.population[member, idx] = np.clip(self.population[member, idx] + steps, 0.0, 1.0)
+            done.append((int(member), idx, steps))
+        return done
+
+
+@hookimpl
+def gaitlab_optimisers():
+    return [GeneticOptimiser]
