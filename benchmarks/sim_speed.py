@@ -1,0 +1,182 @@
+"""How fast the pymunk robot simulates: simulated seconds per wall second for a full trial.
+
+A full trial is the default protocol's 15 s gait (200 steps x 0.025 s x 3 cycles) followed by
+the runner's 3 s rest, 18 s in all, timed on one core. Each row is the median over a few
+trials of a walking two-leg table (one stride a table: joint 1 swings +-60 degrees, joint 2
+lifts in quadrature; trials differ only in their noise).
+
+    python benchmarks/sim_speed.py [--trials N]
+    python benchmarks/sim_speed.py --realism [--random N]   # how the model walks (see below)
+    python benchmarks/sim_speed.py --crawler                 # report Figure 3 check (~2 min)
+
+``--realism`` prints what the model does with hand-made and random gaits: distance and encoder
+fitness ``(c1 + c2) - 0.05 |c1 - c2|`` of walking gaits, one leg, grass, no caster, the spread
+of a gait's fitness over 20 trials, the fitness distribution of N random ``interp4`` and ``osc``
+policies, and the wheel-spin exploit. ``--crawler`` runs report Algorithm 1 (one random start,
+10 N(theta, 0.1) variations a generation, 60 generations) on the crawler for 4 seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+
+from gaitlab.contracts import JointTable, Protocol
+from gaitlab.plugins.robots.pymunk import PymunkRobot
+
+CASES = [  # (model, ground, noise)
+    ("platform", "flat", False), ("platform", "flat", True),
+    ("platform", "grass", False), ("platform", "grass", True),
+    ("crawler", "flat", True),
+]
+
+
+def table(model: str) -> tuple[JointTable, Protocol]:
+    """A sinusoidal table for the model and the protocol it runs under."""
+    if model == "crawler":
+        pairs = np.array([[150, 90], [120, 60], [90, 90], [120, 120], [150, 120]], float)
+        return JointTable(pairs, ("leg.1", "leg.2")), Protocol(steps=5, step_period_s=1.0, cycles=3)
+    u = np.arange(200) / 200
+    cols = []
+    for offset in (0.0, 0.5):
+        phase = 2 * np.pi * (u - offset)
+        cols += [90 + 60 * np.sin(phase), 90 + 25 * np.cos(phase), np.full_like(u, 120.0)]
+    joints = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
+    return JointTable(np.stack(cols, axis=1), joints), Protocol()
+
+
+def time_trials(model: str, ground: str, noise: bool, trials: int) -> tuple[float, float]:
+    """Median wall and CPU seconds of one trial plus its rest."""
+    robot = PymunkRobot(PymunkRobot.Config(model=model, ground=ground, noise=noise), seed=1)
+    robot.connect()
+    tab, protocol = table(model)
+    wall, cpu = [], []
+    for i in range(trials):
+        w0, c0 = time.perf_counter(), time.process_time()
+        robot.run_trial(tab, protocol, i)
+        robot.rest(protocol.rest_s)
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
+WHEEL_M = 2 * np.pi * 0.053 / 400
+
+
+def walk(sweep: float = 60.0, lift: float = 25.0, tibia: float = 120.0, femur: float = 90.0,
+         direction: float = 1.0) -> JointTable:
+    """One stride a table: joint 1 swings, joint 2 lifts in quadrature (foot up on the return)."""
+    u = np.arange(200) / 200
+    cols = []
+    for offset in (0.0, 0.5):
+        phase = 2 * np.pi * (u - offset)
+        cols += [90 + sweep * np.sin(phase), femur + direction * lift * np.cos(phase), np.full_like(u, tibia)]
+    return JointTable(np.stack(cols, axis=1), JOINTS)
+
+
+def fitness(telemetry) -> float:
+    c1, c2 = telemetry.final_counts
+    return (c1 + c2) - 0.05 * abs(c1 - c2)
+
+
+def realism(n_random: int) -> None:
+    from gaitlab.registry import Registry
+
+    def trial(table, index=0, seed=7, **settings):
+        robot = PymunkRobot(PymunkRobot.Config(**settings), seed=seed)
+        robot.connect()
+        return robot.run_trial(table, Protocol(), index)
+
+    gaits = {"+-30 deg stride, tibia 90": walk(30.0, tibia=90.0), "+-60 deg stride, tibia 120": walk(),
+             "best hand-made (+-75, tibia 150, femur 80)": walk(75.0, 20.0, 150.0, 80.0),
+             "+-60 reversed": walk(direction=-1.0), "still": JointTable(np.full((200, 6), 90.0), JOINTS)}
+    print(f"{'gait (flat, noise on, trial 0)':44} {'dist m':>7} {'c1':>6} {'c2':>6} {'fitness':>8}")
+    for name, table in gaits.items():
+        tel = trial(table)
+        print(f"{name:44} {tel.info['distance_m']:7.2f} {tel.final_counts[0]:6d} {tel.final_counts[1]:6d} {fitness(tel):8.0f}")
+    for name, settings in (("+-60: legs=left", {"legs": "left"}), ("+-60: grass", {"ground": "grass"}),
+                           ("+-60: caster=false", {"caster": False})):
+        tel = trial(walk(), **settings)
+        pitch = tel.signals["pose"].values[:, 2]
+        print(f"{name:44} {tel.info['distance_m']:7.2f} {tel.final_counts[0]:6d} {tel.final_counts[1]:6d} "
+              f"{fitness(tel):8.0f}  pitch {pitch.min():.0f}..{pitch.max():.0f} deg")
+    for name, table in (("+-60 deg stride", walk()), ("best hand-made", walk(75.0, 20.0, 150.0, 80.0))):
+        for ground in ("flat", "grass"):
+            robot = PymunkRobot(PymunkRobot.Config(ground=ground), seed=5)
+            robot.connect()
+            f = np.array([fitness(robot.run_trial(table, Protocol(), i)) for i in range(20)])
+            print(f"20 trials, {name}, {ground}: mean {f.mean():.0f} sd {f.std(ddof=1):.0f} "
+                  f"CV {100 * f.std(ddof=1) / f.mean():.1f}%")
+    registry = Registry.load()
+    robot = PymunkRobot(PymunkRobot.Config(), seed=11)
+    robot.connect()
+    for name in ("interp4", "osc"):
+        gait = registry.get("gait", name).cls()
+        rng = np.random.default_rng(0)
+        f = np.array([fitness(robot.run_trial(gait.render(rng.random(gait.dimension), 200), Protocol(), i))
+                      for i in range(n_random)])
+        print(f"{n_random} random {name} (d={gait.dimension}): median {np.median(f):.0f} "
+              f"p90 {np.percentile(f, 90):.0f} max {f.max():.0f} min {f.min():.0f}")
+    angles = walk(75.0).angles.copy()
+    for col in (0, 3):
+        angles[100:, col:col + 3] = (5.0, 68.0, 125.0)
+    for name, table in (("walking (+-60)", walk()), ("walk, then press feet back (exploit)", JointTable(angles, JOINTS))):
+        tel = trial(table, noise=False)
+        moved = [v[-1, 0] - v[0, 0] for v in (tel.signals["pose.left"].values, tel.signals["pose.right"].values)]
+        print(f"wheel spin, {name}: counts x wheel - travel = "
+              + ", ".join(f"{c * WHEEL_M - m:+.2f} m" for c, m in zip(tel.final_counts, moved)))
+
+
+def crawler_figure3(generations: int = 60, seeds: int = 4) -> None:
+    from gaitlab.registry import Registry
+
+    cls = Registry.load().get("gait", "interp").cls
+    gait = cls(cls.Config(steps=5, joints_per_leg=2, legs=1, interpolate=False))
+    protocol = Protocol(cycles=5)  # as conf/experiment/crawler.yaml
+    shown = (0, 1, 2, 3, 5, 7, 10, 15, 20, 30, 40, 50, generations - 1)
+    print("best distance (m) of each generation at generations", *shown)
+    for seed in range(seeds):
+        robot = PymunkRobot(PymunkRobot.Config(model="crawler"), seed=seed)
+        robot.connect()
+        rng, index, best = np.random.default_rng(seed), 0, []
+        current = rng.random(gait.dimension)
+        for _ in range(generations):
+            children = [np.clip(current + rng.normal(0.0, 0.1, current.shape), 0.0, 1.0) for _ in range(10)]
+            scores = []
+            for child in children:
+                x = robot.run_trial(gait.render(child, protocol.steps), protocol, index).signals["pose"].values[:, 0]
+                scores.append(x[-1] - x[0])
+                index += 1
+            current, best = children[int(np.argmax(scores))], best + [max(scores)]
+        print(f"seed {seed}:", " ".join(f"{best[g]:.2f}" for g in shown))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=7)
+    parser.add_argument("--realism", action="store_true", help="walking, landscape, noise and exploit figures")
+    parser.add_argument("--random", type=int, default=200, help="random policies per gait for --realism")
+    parser.add_argument("--crawler", action="store_true", help="hill-climb the crawler (report Figure 3)")
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    if args.realism or args.crawler:
+        if args.realism:
+            realism(args.random)
+        if args.crawler:
+            crawler_figure3()
+        return
+    print(f"{'model':9} {'ground':6} {'noise':5} {'sim s':>6} {'wall ms':>8} {'x real time':>11} {'cpu ms':>7}")
+    for model, ground, noise in CASES:
+        sim_s = table(model)[1].trial_s
+        wall, cpu = time_trials(model, ground, noise, args.trials)
+        print(f"{model:9} {ground:6} {str(noise):5} {sim_s:6.1f} {wall * 1e3:8.1f} {sim_s / wall:11.0f} {cpu * 1e3:7.1f}")
+
+
+if __name__ == "__main__":
+    main()

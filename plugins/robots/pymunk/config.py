@@ -1,0 +1,76 @@
+"""The settings of ``robot=pymunk`` (every field typed, ranged and documented)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gaitlab.errors import ConfigError
+from gaitlab.plugins.robots.pymunk.ground import PRESETS
+from gaitlab.settings import setting
+
+#: the rest pose (servo degrees per leg joint) when ``rest_pose_deg`` is empty
+DEFAULT_REST_DEG = {"platform": (90.0, 150.0, 90.0), "crawler": (150.0, 90.0)}
+LEG_JOINTS = {"platform": 3, "crawler": 2}
+
+
+@dataclass
+class PymunkConfig:
+    """The simulated robot: which model, on what ground, in which mode, with how much noise."""
+
+    model: str = setting("platform", choices=("platform", "crawler"),
+                         help="platform: the report's two-legged wheeled robot; crawler: its 2D one-legged test robot")
+    ground: str = setting("flat", choices=tuple(PRESETS), help="surface preset; the three fields below override it")
+    friction: float | None = setting(None, low=0.05, high=3.0,
+                                     help="wheel and foot friction coefficient (empty: the preset's)")
+    roughness_m: float | None = setting(None, low=0.0, high=0.05,
+                                        help="standard deviation of the ground height (empty: the preset's)")
+    rolling_resistance: float | None = setting(None, low=0.0, high=1.0,
+                                               help="rear wheels' rolling-resistance coefficient (empty: the preset's)")
+    caster: bool = setting(True, help="fit the front caster (report 9.2.1 ran without it)")
+    legs: str = setting("both", choices=("both", "left", "right"), help="legs fitted (report 9.2.3: one leg)")
+    locked_joints: list[int] = setting([], low=1, high=3,
+                                       help="joint numbers held at locked_angle_deg whatever the table says (report 9.2.2: [1, 2])")
+    locked_angle_deg: float = setting(90.0, low=0.0, high=180.0, help="servo angle of the locked joints")
+    mirror_right: bool = setting(False, help="right servos mounted mirror-image: servo angle s acts as 180 - s")
+    rest_pose_deg: list[float] = setting([], low=0.0, high=180.0,
+                                         help="servo angles of the rest pose per leg joint (empty: platform 90,150,90; crawler 150,90)")
+    yaw_damping: float = setting(1.0, low=0.0, high=1000.0,
+                                 help="N*s/m between the halves' fore-aft speeds: yaw inertia, scrubbing, the feet's sideways grip")
+    roll_force: float = setting(4.0, low=0.0, high=1000.0,
+                                help="N the plate passes between the halves' heights before one side rises alone (roll)")
+    physics_hz: int = setting(200, low=50, high=5000, help="physics steps per simulated second")
+    solver_iterations: int = setting(8, low=1, high=100, help="chipmunk solver iterations per step")
+    servo_frame_s: float = setting(0.02, low=0.002, high=0.1, help="servo PWM frame: how often a servo takes a new target")
+    servo_gain: float = setting(60.0, low=1.0, high=1000.0, help="servo P gain (1/s) below its rated speed")
+    settle_s: float = setting(0.3, low=0.0, high=5.0, help="time to settle after placement, before the trial's clock starts")
+    noise: bool = setting(True, help="per-trial noise, drawn from (seed, trial index); off: bit-identical repeats")
+    noise_friction: float = setting(0.08, low=0.0, high=1.0, help="relative spread of each side's ground friction")
+    noise_servo: float = setting(0.05, low=0.0, high=1.0, help="relative spread of each servo's speed and torque")
+    noise_encoder: float = setting(0.01, low=0.0, high=0.5, help="relative spread of each wheel's pulses per metre (slip)")
+    noise_cable_n: float = setting(0.05, low=0.0, high=5.0,
+                                   help="mean pull (N) of the power cable trailing behind the platform; drawn per trial in 0..2x")
+    placement_span_m: float = setting(4.0, low=0.0, high=10.0,
+                                      help="the robot is put down anywhere on this length of rough ground")
+
+
+def check_combination(config: PymunkConfig) -> None:
+    """Cross-field checks the per-field ranges cannot express."""
+    joints = LEG_JOINTS[config.model]
+    bad = [j for j in config.locked_joints if j > joints]
+    if bad:
+        raise ConfigError(f"robot.locked_joints={config.locked_joints} names joint {bad[0]}, but the "
+                          f"{config.model} leg has joints 1..{joints}; lock only those")
+    if config.rest_pose_deg and len(config.rest_pose_deg) != joints:
+        raise ConfigError(f"robot.rest_pose_deg has {len(config.rest_pose_deg)} angles; the {config.model} "
+                          f"leg needs {joints} (or leave it empty for the default)")
+    if config.model == "crawler" and config.legs != "both":
+        raise ConfigError(f"robot.legs={config.legs} needs the platform model; the crawler has one leg "
+                          f"(set robot.legs=both or robot.model=platform)")
+
+
+def rest_pose(config: PymunkConfig) -> tuple[float, ...]:
+    """The rest pose of one leg in servo degrees, locked joints included."""
+    pose = list(config.rest_pose_deg or DEFAULT_REST_DEG[config.model])
+    for joint in config.locked_joints:
+        pose[joint - 1] = config.locked_angle_deg
+    return tuple(pose)
