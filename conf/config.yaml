@@ -4,7 +4,7 @@
 defaults:
   - gaitlab_schema
   - gait: interp4
-  - optimiser: hillclimb
+  - optimiser: bayes
   - fitness: encoder
   - robot: pymunk
   - _self_

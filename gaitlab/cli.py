@@ -2,6 +2,10 @@
 
     gaitlab [OVERRIDES...]        run an optimisation (Hydra: gait=osc budget=50 seed=3, -m for sweeps)
     gaitlab plugins               list every installed plugin
+    gaitlab resume RUN [budget=N]  continue a run that was cut off, in the same record
+    gaitlab play RUN [--trial K] [--repeat R] [--export FILE] [OVERRIDES...]
+                                  play a run's recommended gait (or trial K) on any robot
+    gaitlab report RUN|MULTIRUN   PNG figures and a Markdown summary of a run or a sweep
 
 Errors the user can fix print one line and exit 2; set GAITLAB_TRACEBACK=1 for the full traceback.
 """
@@ -38,8 +42,9 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def _dispatch(argv: list[str]) -> int:
-    if argv[:1] == ["plugins"]:
-        return _plugins()
+    commands = {"plugins": lambda _: _plugins(), "resume": _resume, "play": _play, "report": _report_command}
+    if argv[:1] and argv[0] in commands:
+        return commands[argv[0]](argv[1:])
     return _run(argv)
 
 
@@ -58,6 +63,94 @@ def _plugins() -> int:
     return 0
 
 
+def _resume(argv: list[str]) -> int:
+    import argparse
+
+    from gaitlab import console
+    from gaitlab.registry import Registry
+    from gaitlab.resume import resume
+
+    parser = argparse.ArgumentParser(prog="gaitlab resume", description="Continue a run that was cut off.")
+    parser.add_argument("run", help="the run's folder (or its trials.mcap)")
+    parser.add_argument("overrides", nargs="*", help="key=value, e.g. budget=200 to extend a finished run")
+    args = parser.parse_intermixed_args(argv)
+    registry = Registry.load()
+    registry.warn_failures()
+    op = _Operators()
+    with op.interrupts():
+        summary = resume(args.run, registry, args.overrides, progress=console.progress_line, operator=op)
+    print(console.summary_text(summary), flush=True)
+    if summary.stopped and summary.recommendation is None:
+        _say_stopped(summary)
+    return _exit_code(summary)
+
+
+class _Operators:
+    """Makes the run's operator from its plan (the console for robots that need a person) and
+    routes Ctrl-C to it: once, a clean stop after the trial in flight; twice, stop now."""
+
+    def __init__(self) -> None:
+        from gaitlab.operator import Operator
+
+        self.operator = Operator()
+
+    def __call__(self, plan):  # type: ignore[no-untyped-def]
+        from gaitlab.operator import operator_for
+
+        made = operator_for(plan.settings, plan.choices["robot"].info.cls)
+        made.stop_requested = self.operator.stop_requested
+        self.operator = made
+        return made
+
+    def interrupts(self):  # type: ignore[no-untyped-def]
+        import contextlib
+
+        from gaitlab.operator import interrupts
+
+        @contextlib.contextmanager
+        def routed():  # type: ignore[no-untyped-def]
+            with interrupts(_Forward(self)):
+                yield
+        return routed()
+
+
+class _Forward:
+    """The current operator, looked up at each Ctrl-C (it is made once the plan is known)."""
+
+    def __init__(self, operators: _Operators):
+        self._operators = operators
+
+    @property
+    def stop_requested(self) -> str:
+        return self._operators.operator.stop_requested
+
+    def request_stop(self, why: str) -> None:
+        self._operators.operator.request_stop(why)
+
+
+def _say_stopped(summary) -> None:  # type: ignore[no-untyped-def]
+    why = "by Ctrl-C" if summary.stopped == "Ctrl-C" else f"({summary.stopped})"
+    print(f"gaitlab: stopped {why} after {len(summary.results)} trials; every finished trial is in "
+          f"{summary.record_path}; `gaitlab resume {summary.record_path.parent}` continues", file=sys.stderr)
+
+
+def _exit_code(summary) -> int:  # type: ignore[no-untyped-def]
+    """0 for a finished run or a quit by the operator; 130 for one stopped by Ctrl-C."""
+    return INTERRUPTED if summary.stopped == "Ctrl-C" else 0
+
+
+def _play(argv: list[str]) -> int:
+    from gaitlab.play import main as play_main
+
+    return play_main(argv)
+
+
+def _report_command(argv: list[str]) -> int:
+    from gaitlab.report import main as report_main
+
+    return report_main(argv)
+
+
 def _run(argv: list[str]) -> int:
     import hydra
 
@@ -68,7 +161,10 @@ def _run(argv: list[str]) -> int:
     registry.warn_failures()
     composition.store_schemas(registry)
     if not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv):
-        composition.check_overrides([a for a in argv if a not in _MULTIRUN_FLAGS], registry)
+        overrides = [a for a in argv if a not in _MULTIRUN_FLAGS]
+        composition.check_overrides(overrides, registry)
+        if any(a in _MULTIRUN_FLAGS for a in argv):
+            composition.check_parallel(overrides, registry)
     task = hydra.main(version_base=None, config_path=f"pkg://{composition.CONFIG_MODULE}",
                       config_name=composition.CONFIG_NAME)(lambda cfg: _task(cfg, registry))
     sys.argv = [sys.argv[0], *argv]
@@ -83,11 +179,17 @@ def _task(cfg, registry) -> None:  # type: ignore[no-untyped-def]
     from gaitlab import console, runner
 
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    op = _Operators()
     try:
-        summary = runner.run(cfg, registry, out_dir, progress=console.progress_line if cfg.live else None)
+        with op.interrupts():
+            summary = runner.run(cfg, registry, out_dir, progress=console.progress_line if cfg.live else None,
+                                 operator=op)
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     print(console.summary_text(summary), flush=True)
+    if summary.stopped and summary.recommendation is None:
+        _say_stopped(summary)
+        sys.exit(_exit_code(summary))
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import Override
 from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from gaitlab.errors import ConfigError, UnknownPluginError
@@ -139,3 +140,91 @@ def _one_line(exc: BaseException) -> str:
         keep += [line.strip() for line in str(cause).splitlines()
                  if line.strip() and not line.strip().startswith(("object_type", "reference_type"))]
     return "; ".join(dict.fromkeys(keep)) or type(exc).__name__
+
+
+# ----------------------------------------------------------------------------- configs from a record
+
+
+def config_from_yaml(text: str, registry: Registry, overrides: list[str] = ()) -> Any:
+    """A typed run config rebuilt from a record's resolved YAML, with ``overrides`` applied.
+
+    No Hydra composition is involved, so the run is rebuilt as it was recorded even after the
+    installed presets changed. ``kind=NAME`` swaps a plugin (with its default settings) and
+    ``key=value`` sets a value, checked against the schemas; other Hydra syntax is refused.
+    """
+    try:
+        raw = OmegaConf.create(text)
+    except (OmegaConfBaseException, ValueError) as exc:
+        raise ConfigError(f"the record's config is not readable YAML ({_one_line(exc)})") from None
+    parsed = _parse(list(overrides))
+    for override in parsed:
+        if override.key_or_group in KINDS and override.package is None:
+            raw[override.key_or_group] = {"name": override.value()}
+    try:
+        cfg = _typed(raw, registry)
+        for override in parsed:
+            if override.key_or_group not in KINDS:
+                _set(cfg, override)
+    except (OmegaConfBaseException, ValueError) as exc:
+        raise ConfigError(_one_line(exc)) from None
+    return cfg
+
+
+def _typed(raw: Any, registry: Registry) -> Any:
+    cfg = OmegaConf.structured(RunConfig)
+    for kind in KINDS:
+        node = raw.get(kind)
+        if not isinstance(node, DictConfig) or "name" not in node:
+            raise ConfigError(f"the record's config names no {kind}; it was not written by a gaitlab run")
+        info = registry.get(kind, str(node.name))
+        cfg[kind] = OmegaConf.merge(OmegaConf.structured(schema_of(info.cls, info.name)), node)
+    return OmegaConf.merge(cfg, {key: raw[key] for key in raw if key not in KINDS})
+
+
+def _set(cfg: Any, override: Override) -> None:
+    if override.type.name != "CHANGE" or override.is_sweep_override():
+        raise ConfigError(f"'{override.input_line}' is not a plain key=value override; only those apply here")
+    key = override.key_or_group
+    if OmegaConf.select(cfg, key, default=_MISSING_KEY) is _MISSING_KEY:
+        raise ConfigError(f"{key} is not a setting of this run; `gaitlab <kind>=<name> --cfg job` lists them")
+    OmegaConf.update(cfg, key, override.value(), merge=True)
+
+
+_MISSING_KEY = object()
+
+
+# ----------------------------------------------------------------------------- parallel sweeps
+
+#: the launcher that runs a sweep's jobs one after another in this process
+SEQUENTIAL_LAUNCHER = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+
+
+def check_parallel(overrides: list[str], registry: Registry) -> None:
+    """Refuse, before any job, a sweep that would run an exclusive robot (one port, one robot) in parallel.
+
+    A robot class declares ``exclusive = True`` when two jobs cannot share it (the serial robot does).
+    """
+    parsed = _parse(overrides)
+    with _hydra_context():
+        for variant in _variants(parsed):
+            hydra_overrides = [o.input_line for o in parsed if o.is_hydra_override()]
+            cfg = _compose_with_hydra(variant + hydra_overrides, registry)
+            launcher = cfg.hydra.launcher
+            info = registry.get("robot", cfg.robot.name)
+            if info.cls.exclusive and _parallel(launcher):
+                raise ConfigError(f"robot={info.name} cannot run in parallel (one port, one robot), but "
+                                  f"hydra/launcher runs jobs side by side; drop hydra/launcher=... so the "
+                                  f"sweep's jobs run one after another")
+
+
+def _compose_with_hydra(overrides: list[str], registry: Registry) -> Any:
+    try:
+        return compose(config_name=CONFIG_NAME, overrides=overrides, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise ConfigError(_one_line(exc)) from None
+
+
+def _parallel(launcher: Any) -> bool:
+    if launcher.get("_target_") == SEQUENTIAL_LAUNCHER:
+        return False
+    return launcher.get("n_jobs", None) != 1

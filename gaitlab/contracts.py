@@ -118,7 +118,9 @@ class Telemetry:
 
     ``encoder_counts[i] = (left, right)`` pulse counts since the trial started, sampled at
     ``encoder_t[i]``; ``command_deg[i]`` the joint angles commanded at ``command_t[i]``.
-    ``signals`` holds anything else the robot measures (IMU, simulator ground truth).
+    ``signals`` holds anything else the robot measures (IMU, simulator ground truth); ``info``
+    facts about the trial worth recording (drawn noise; ``attempts`` and ``link_faults`` when a
+    robot had to retry the trial).
     """
 
     encoder_t: np.ndarray
@@ -144,6 +146,28 @@ class Score:
 
     value: float
     terms: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How a wheeled, legged robot's legs can move its body: what the exploit detector needs.
+
+    ``metres_per_pulse`` of each wheel encoder; ``legs`` the (coxa, femur, tibia) joint names of
+    each leg, ``mirrored`` which legs' servos act as 180 - s; the segment lengths (m) of the
+    leg kinematics of :mod:`gaitlab.exploits` (a coxa swinging the leg fore-aft about a
+    vertical axis, femur and tibia setting the reach and height); ``ground_z_m`` the foot's
+    height below the hip where it meets flat ground; ``coxa_speed_deg_s`` the coxa servo's
+    rated speed.
+    """
+
+    metres_per_pulse: float
+    legs: tuple[tuple[str, str, str], ...]
+    coxa_m: float
+    femur_m: float
+    tibia_m: float
+    ground_z_m: float
+    coxa_speed_deg_s: float
+    mirrored: tuple[bool, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -206,10 +230,15 @@ class Gait(Plugin, abc.ABC):
 
     def to_physical(self, policy: np.ndarray) -> np.ndarray:
         """Map a unit-cube policy onto each parameter's physical range."""
-        policy = check_policy(policy, self.dimension)
-        low = np.array([p.low for p in self.parameters])
-        high = np.array([p.high for p in self.parameters])
-        return low + policy * (high - low)
+        low, high = self._bounds()
+        return low + check_policy(policy, len(low)) * (high - low)
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # A gait's parameters follow from its config, fixed once built: compute the bounds once.
+        if "_bounds_cache" not in self.__dict__:
+            params = self.parameters
+            self._bounds_cache = (np.array([p.low for p in params]), np.array([p.high for p in params]))
+        return self._bounds_cache
 
     def render(self, policy: np.ndarray, steps: int) -> JointTable:
         """The joint table of a unit-cube policy."""
@@ -275,7 +304,18 @@ class Robot(Plugin, abc.ABC):
     ``run_trial`` plays ``table`` for ``protocol.cycles`` cycles and returns what was measured;
     ``rest`` lifts the legs to the rest pose and holds it. ``trial_index`` lets a backend
     derive per-trial randomness that does not depend on what ran before.
+
+    ``exclusive`` marks a robot that two jobs cannot share (one port, one robot): sweeps over it
+    must run one job at a time. ``needs_operator`` marks a robot that a person must reset
+    between trials: the operator console is on for it by default.
+
+    A trial that fails on the link raises :class:`gaitlab.errors.LinkFaultError`; a robot that
+    sees a trial go wrong (a safety stop, a topple) says so in ``Telemetry.info["outcome"]``
+    (``invalid`` or ``aborted``) with ``info["reason"]``.
     """
+
+    exclusive: ClassVar[bool] = False
+    needs_operator: ClassVar[bool] = False
 
     def __init__(self, config: Any = None, seed: int = 0):
         self.config = _plugin_config(type(self), config)
@@ -304,6 +344,18 @@ class Robot(Plugin, abc.ABC):
     def describe(self) -> dict[str, Any]:
         """Facts about the robot worth recording with the run (model, firmware, ...)."""
         return {}
+
+    def motion(self) -> Motion | None:
+        """The geometry and servo speed the exploit detector checks trials against (None: not checked)."""
+        return None
+
+    def joint_limits(self) -> dict[str, tuple[float, float]]:
+        """Per joint, the lowest and highest angle (degrees) the robot accepts; checked on the host."""
+        return {}
+
+    def button(self) -> bool | None:
+        """Whether the robot's ready button is pressed (None: it has no button)."""
+        return None
 
     def __enter__(self) -> Robot:
         self.connect()

@@ -47,6 +47,13 @@ class RobotError(GaitlabError):
     """The robot backend cannot run: wrong model, unreachable hardware, bad joint table."""
 
 
+class LinkFaultError(RobotError):
+    """The link to the robot failed during a trial and the robot's own recovery gave up on it.
+
+    The runner records the trial with outcome ``link_fault`` and applies its outcome policy.
+    """
+
+
 class RecordError(GaitlabError):
     """A trial record cannot be written or read."""
 

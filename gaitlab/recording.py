@@ -3,11 +3,16 @@
 A run's record is one MCAP file of JSON messages with JSON-Schema schemas (readable by the
 official ``mcap`` reader and viewable in Foxglove), one channel per stream:
 
-- ``/trial``: exactly one message per finished trial (policy, fitness and terms, outcome, timings);
+- ``/trial``: exactly one message per finished trial (policy, fitness and terms, outcome, what the
+  optimiser was told, timings): the trial's last attempt;
+- ``/attempt``: every earlier attempt of a trial, the ones its outcome policy ran again (same
+  fields; a trial retried twice has two ``/attempt`` messages, then its ``/trial``);
+- ``/retest``: each re-run of an incumbent policy (same fields plus ``retest``), never told;
 - ``/command``: the joint angles commanded at each step of the trial (one message per trial,
   arrays over the steps, so recording costs a small, fixed share of a trial);
 - ``/encoder``: the left and right encoder counts sampled during the trial;
 - ``/signal/<name>``: anything else the robot measured (IMU, simulator ground truth);
+  these three carry ``trial`` and belong to the next ``/trial``, ``/attempt`` or ``/retest``;
 - ``/recommendation``: the optimiser's pick, written when the run ends.
 
 The resolved config and the plugins' names and versions are MCAP metadata records.
@@ -15,6 +20,12 @@ The resolved config and the plugins' names and versions are MCAP metadata record
 Each trial's messages form one chunk that is flushed before the next trial starts, so a run
 killed with SIGKILL keeps every finished trial, and :func:`read_trials` reads a file that was
 never finished. The file is fsynced at most once a second, so a power cut loses at most that.
+
+A resumed run continues the same file (:meth:`TrialRecorder.continuing`): an MCAP file cannot
+be appended after its footer, so the finished trials are copied, message for message, into a
+partial file next to the record, which then atomically replaces it and goes on taking trials.
+A crash during the copy leaves the record as it was; a crash after it leaves one record with
+every copied trial and the new ones. No trial is lost or recorded twice.
 """
 
 from __future__ import annotations
@@ -24,11 +35,12 @@ import math
 import os
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+import orjson
 from mcap.records import Channel, Footer, Header, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
@@ -37,6 +49,8 @@ from gaitlab.contracts import Signal, Telemetry
 from gaitlab.errors import RecordError
 
 PROFILE = "gaitlab"
+#: the topics whose message closes a group of telemetry messages (one trial, attempt or re-test)
+SUMMARY_TOPICS = ("/trial", "/attempt", "/retest")
 FSYNC_INTERVAL_S = 1.0
 
 # ----------------------------------------------------------------------------- schemas
@@ -58,6 +72,11 @@ TRIAL_SCHEMA: dict[str, Any] = {
         "terms": {"type": "object", "additionalProperties": {"type": "number"}},
         "outcome": {"type": "string", "description": "ok, invalid, link_fault, aborted or suspect"},
         "reason": {"type": "string"},
+        "action": {"type": "string", "description": "what the run did with it: tell, penalise, drop, retry or stop"},
+        "told": {"type": ["number", "null"], "description": "the value the optimiser was told (null: not told)"},
+        "note": {"type": "string", "description": "the operator's note"},
+        "flags": {"type": "array", "items": {"type": "string"}, "description": "e.g. suspect: the detector's finding"},
+        "retest": {"type": "object", "description": "re-tests only: of (trial index), after (trials done), repeat"},
         "best_so_far": {"type": "number", "description": "best observed fitness up to this trial"},
         "started_at": {"type": "number", "description": "Unix time the trial started, s"},
         "duration_s": {"type": "number", "description": "wall time of the trial, s"},
@@ -136,6 +155,11 @@ class TrialRecord:
     outcome: str = "ok"
     reason: str = ""
     attempt: int = 1
+    action: str = "tell"
+    told: float | None = None
+    note: str = ""
+    flags: list[str] = field(default_factory=list)
+    retest: dict[str, Any] = field(default_factory=dict)
     best_so_far: float = float("nan")
     started_at: float = 0.0
     duration_s: float = 0.0
@@ -160,14 +184,38 @@ class TrialRecorder:
 
     def __init__(self, path: str | os.PathLike[str], metadata: dict[str, dict[str, str]]):
         self.path = Path(path)
+        self._stream: IO[bytes] = _create(self.path)
+        self._start(metadata)
+
+    @classmethod
+    def continuing(cls, path: str | os.PathLike[str], keep: int, note: dict[str, str],
+                   retests_upto: int | None = None) -> TrialRecorder:
+        """Continue the record at ``path`` after its first ``keep`` finished trials.
+
+        The record's metadata (plus ``note`` as the ``resume`` record) and those trials are copied
+        into a partial file, which atomically replaces the record once complete; the returned
+        recorder then writes the next trials into it. The earlier attempts of those trials and of
+        trial ``keep`` are kept, and the re-tests made after at most ``retests_upto`` trials
+        (default ``keep``). Anything else after trial ``keep - 1`` (a trial cut off mid-write,
+        an old recommendation) is left out.
+        """
+        path = Path(path)
+        partial = path.with_name(f".{path.name}.partial")
+        partial.unlink(missing_ok=True)  # left by a crash during an earlier copy; the record is intact
+        recorder = cls.__new__(cls)
+        recorder.path = path
+        recorder._stream = _create(partial)
         try:
-            self._stream: IO[bytes] = open(self.path, "xb")
-        except FileExistsError:
-            raise RecordError(f"record {self.path} already exists; choose a new run folder "
-                              f"(hydra.run.dir=...) so no recorded trial is overwritten") from None
-        except OSError as exc:
-            raise RecordError(f"cannot create record {self.path}: {exc.strerror}") from None
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
+            recorder._copy_from(path, keep, note, keep if retests_upto is None else retests_upto)
+        except BaseException:
+            recorder._abandon(partial)
+            raise
+        os.replace(partial, path)
+        _sync_folder(path.parent)
+        return recorder
+
+    def _start(self, metadata: dict[str, dict[str, str]]) -> None:
+        self._writer = Writer(self._stream, compression=CompressionType.LZ4)
         self._writer.start(profile=PROFILE, library="gaitlab")
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
@@ -179,8 +227,13 @@ class TrialRecorder:
         self._sync()
         self.trials_written = 0
 
-    def write_trial(self, record: TrialRecord, telemetry: Telemetry) -> None:
-        """Write one trial (telemetry, then its ``/trial`` message) and flush it to disk."""
+    def write_trial(self, record: TrialRecord, telemetry: Telemetry, topic: str = "/trial") -> None:
+        """Write one trial (telemetry, then its ``/trial`` message) and flush it to disk.
+
+        ``topic`` is ``/attempt`` for an attempt that is run again and ``/retest`` for a re-test.
+        """
+        if topic not in SUMMARY_TOPICS:
+            raise RecordError(f"{topic} is not a trial topic; use one of {', '.join(SUMMARY_TOPICS)}")
         start_ns = self._trial_start_ns(record.started_at)
         k = record.index
         self._write("/command", COMMAND_SCHEMA, start_ns, _command_message(k, telemetry))
@@ -188,11 +241,11 @@ class TrialRecorder:
         for name, signal in telemetry.signals.items():
             self._write(f"/signal/{name}", SIGNAL_SCHEMA, start_ns, _signal_message(k, signal))
         end_ns = start_ns + int(record.simulated_s * 1e9)
-        self._write("/trial", TRIAL_SCHEMA, end_ns, _finite(asdict(record)))
+        self._write(topic, TRIAL_SCHEMA, end_ns, record)  # orjson writes dataclasses, NaN as null
         self._clock_ns = max(self._clock_ns, end_ns)
         self._writer.flush()
         self._maybe_sync()
-        self.trials_written += 1
+        self.trials_written += topic == "/trial"
 
     def write_recommendation(self, message: dict[str, Any]) -> None:
         self._clock_ns += 1
@@ -208,6 +261,60 @@ class TrialRecorder:
         os.fsync(self._stream.fileno())
         self._stream.close()
 
+    def _copy_from(self, source: Path, keep: int, note: dict[str, str], retests_upto: int) -> None:
+        with open(source, "rb") as stream:
+            metadata = {r.name: dict(r.metadata) for r in _raw_records(stream) if isinstance(r, Metadata)}
+            metadata = {name: data for name, data in metadata.items() if name != "resume"}
+            self._start({**metadata, "resume": note})
+            stream.seek(0)
+            copied = self._copy_trials(_raw_records(stream), keep, retests_upto)
+        if copied != keep:
+            raise RecordError(f"record {source} holds {copied} readable trials, expected {keep}; "
+                              f"it changed while being continued, so it was left as it was")
+        self._sync()
+        self.trials_written = copied
+
+    def _copy_trials(self, records: Iterator[Any], keep: int, retests_upto: int) -> int:
+        """Copy the first ``keep`` trials, the attempts before each and the re-tests made after
+        at most ``retests_upto`` trials, message for message as written (bytes and times).
+
+        The attempts of trial ``keep`` (cut off and to be run again) are kept too.
+        """
+        topics: dict[int, str] = {}
+        pending: list[tuple[str, Message]] = []
+        copied = 0
+        for record in records:
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Message) and _schema_of(topics.get(record.channel_id, "")):
+                topic, message = topics[record.channel_id], json.loads(record.data)
+                if topic not in SUMMARY_TOPICS:
+                    pending.append((topic, record))
+                    continue
+                if self._keeps(topic, message, copied, keep, retests_upto):
+                    for part_topic, part in [*pending, (topic, record)]:
+                        self._write_raw(part_topic, part)
+                    self._writer.flush()  # one chunk per trial, as when it was first written
+                    copied += topic == "/trial"
+                pending = []
+        return copied
+
+    @staticmethod
+    def _keeps(topic: str, message: dict[str, Any], copied: int, keep: int, retests_upto: int) -> bool:
+        if topic == "/retest":
+            return int(message.get("retest", {}).get("after", keep + 1)) <= min(copied, retests_upto)
+        return int(message["index"]) == copied and (copied < keep or (topic == "/attempt" and copied == keep))
+
+    def _write_raw(self, topic: str, message: Message) -> None:
+        channel = self._channels.get(topic) or self._register(topic, _schema_of(topic))
+        self._writer.add_message(channel, log_time=message.log_time, data=message.data,
+                                 publish_time=message.publish_time)
+        self._clock_ns = max(self._clock_ns, message.log_time)
+
+    def _abandon(self, partial: Path) -> None:
+        self._stream.close()
+        partial.unlink(missing_ok=True)
+
     def __enter__(self) -> TrialRecorder:
         return self
 
@@ -221,9 +328,9 @@ class TrialRecorder:
         # own clock, so trials are laid end to end on the record's timeline instead.
         return max(int(started_at * 1e9), self._clock_ns + 1)
 
-    def _write(self, topic: str, schema: dict[str, Any], log_ns: int, message: dict[str, Any]) -> None:
+    def _write(self, topic: str, schema: dict[str, Any], log_ns: int, message: Any) -> None:
         channel = self._channels.get(topic) or self._register(topic, schema)
-        data = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
+        data = orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY)
         self._writer.add_message(channel, log_time=log_ns, data=data, publish_time=time.time_ns())
 
     def _register(self, topic: str, schema: dict[str, Any]) -> int:
@@ -244,13 +351,55 @@ class TrialRecorder:
         self._last_sync = time.monotonic()
 
 
-def _rounded(values: np.ndarray, decimals: int) -> list[Any]:
-    # Rounding keeps the JSON short (and fast to write) at far finer than sensor resolution.
-    return np.round(np.asarray(values, dtype=float), decimals).tolist()
+def _create(path: Path) -> IO[bytes]:
+    try:
+        return open(path, "xb")
+    except FileExistsError:
+        raise RecordError(f"record {path} already exists; choose a new run folder "
+                          f"(hydra.run.dir=...) so no recorded trial is overwritten") from None
+    except OSError as exc:
+        raise RecordError(f"cannot create record {path}: {exc.strerror}") from None
+
+
+def _sync_folder(folder: Path) -> None:
+    """fsync a folder, so a rename in it survives a power cut (where the OS allows it)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _schema_of(topic: str) -> dict[str, Any] | None:
+    """The schema of a per-trial topic (None for the recommendation and unknown streams)."""
+    if topic.startswith("/signal/"):
+        return SIGNAL_SCHEMA
+    if topic in SUMMARY_TOPICS:
+        return TRIAL_SCHEMA
+    return {"/command": COMMAND_SCHEMA, "/encoder": ENCODER_SCHEMA}.get(topic)
+
+
+def _raw_records(stream: IO[bytes]) -> Iterator[Any]:
+    """The MCAP records of a file up to its end, or up to the first damaged or cut-off record."""
+    try:
+        yield from StreamReader(stream, validate_crcs=True, record_size_limit=1 << 30).records
+    except Exception:  # a crash leaves a cut-off chunk: what came before it is what counts
+        return
+
+
+def _rounded(values: np.ndarray, decimals: int) -> np.ndarray:
+    # Rounding keeps the JSON short at far finer than sensor resolution; orjson writes numpy
+    # arrays directly (an order of magnitude faster than json on lists), NaN as null.
+    return np.ascontiguousarray(np.round(np.asarray(values, dtype=float), decimals))
 
 
 def _command_message(trial: int, telemetry: Telemetry) -> dict[str, Any]:
-    angles = np.asarray(telemetry.command_deg, dtype=float).reshape(len(telemetry.command_t), -1)
+    angles = np.asarray(telemetry.command_deg, dtype=float).reshape(len(telemetry.command_t), len(telemetry.joints))
     return {"trial": trial, "t_s": _rounded(telemetry.command_t, 5), "joints": list(telemetry.joints),
             "angles_deg": _rounded(angles.T, 3)}
 
@@ -258,7 +407,7 @@ def _command_message(trial: int, telemetry: Telemetry) -> dict[str, Any]:
 def _encoder_message(trial: int, telemetry: Telemetry) -> dict[str, Any]:
     counts = np.asarray(telemetry.encoder_counts, dtype=np.int64).reshape(-1, 2)
     return {"trial": trial, "t_s": _rounded(telemetry.encoder_t, 5),
-            "left": counts[:, 0].tolist(), "right": counts[:, 1].tolist()}
+            "left": np.ascontiguousarray(counts[:, 0]), "right": np.ascontiguousarray(counts[:, 1])}
 
 
 def _signal_message(trial: int, signal: Signal) -> dict[str, Any]:
@@ -294,6 +443,12 @@ class Record:
     recommendation: dict[str, Any] | None
     complete: bool
     problem: str = ""
+    attempts: list[RecordedTrial] = field(default_factory=list)  # the retried attempts, in order
+    retests: list[RecordedTrial] = field(default_factory=list)
+
+    def attempts_of(self, index: int) -> list[RecordedTrial]:
+        """The retried attempts of trial ``index`` (its last attempt is in ``trials``, if finished)."""
+        return [a for a in self.attempts if a.record.index == index]
 
 
 def read_record(path: str | os.PathLike[str]) -> Record:
@@ -318,7 +473,7 @@ def read_trials(path: str | os.PathLike[str]) -> list[RecordedTrial]:
 
 def _read_stream(path: Path, stream: IO[bytes]) -> Record:
     parts: dict[int, dict[str, Any]] = {}
-    trials: list[RecordedTrial] = []
+    groups: dict[str, list[RecordedTrial]] = {topic: [] for topic in SUMMARY_TOPICS}
     reader = _Collector()
     problem = ""
     try:
@@ -326,14 +481,15 @@ def _read_stream(path: Path, stream: IO[bytes]) -> Record:
             if kind == "metadata":
                 continue
             topic, message = payload
-            _collect(topic, message, parts, trials, reader)
+            _collect(topic, message, parts, groups, reader)
     except RecordError as exc:
         raise RecordError(f"{path}: {exc}") from None
     except Exception as exc:  # a damaged or foreign file can fail anywhere in the parse: keep what was read
         problem = f"{type(exc).__name__}: {exc}"
         if not reader.saw_header:
             raise RecordError(f"{path} is not a gaitlab MCAP record ({problem}); give the path of a run's trials.mcap") from None
-    return Record(trials, reader.metadata, reader.recommendation, reader.complete and not problem, problem)
+    return Record(groups["/trial"], reader.metadata, reader.recommendation, reader.complete and not problem, problem,
+                  groups["/attempt"], groups["/retest"])
 
 
 class _Collector:
@@ -367,12 +523,12 @@ class _Collector:
 
 
 def _collect(topic: str, message: dict[str, Any], parts: dict[int, dict[str, Any]],
-             trials: list[RecordedTrial], collector: _Collector) -> None:
+             groups: dict[str, list[RecordedTrial]], collector: _Collector) -> None:
     if topic == "/recommendation":
         collector.recommendation = message
         return
-    if topic == "/trial":
-        trials.append(_recorded_trial(message, parts.pop(int(message["index"]), {})))
+    if topic in SUMMARY_TOPICS:
+        groups[topic].append(_recorded_trial(message, parts.pop(int(message["index"]), {})))
         return
     if topic not in ("/command", "/encoder") and not topic.startswith("/signal/"):
         return  # a stream this version does not know: skip it rather than guess
@@ -382,7 +538,7 @@ def _collect(topic: str, message: dict[str, Any], parts: dict[int, dict[str, Any
 
 def _recorded_trial(message: dict[str, Any], parts: dict[str, Any]) -> RecordedTrial:
     known = {k: v for k, v in message.items() if k in TrialRecord.__dataclass_fields__}
-    known = {k: (float("nan") if v is None else v) for k, v in known.items()}
+    known = {k: (float("nan") if v is None and k != "told" else v) for k, v in known.items()}  # JSON null: NaN
     return RecordedTrial(TrialRecord(**known), _telemetry(parts))
 
 

@@ -71,6 +71,65 @@ class ProtocolConfig:
 
 
 @dataclass
+class OutcomeRule:
+    """What the run does with a trial of one outcome: re-run it up to ``retries`` times (retries
+    do not count against the budget), then ``then``: ``tell`` the measured fitness, ``penalise``
+    (tell ``penalty`` instead), ``drop`` it (the optimiser is not told) or ``stop`` the run
+    cleanly (``gaitlab resume`` runs the trial again)."""
+
+    retries: int = setting(0, low=0, high=100, help="times a trial with this outcome is run again first")
+    then: str = setting("penalise", choices=("tell", "penalise", "drop", "stop"),
+                        help="after the retries: tell the fitness, tell the penalty, tell nothing, or stop the run")
+    penalty: float = setting(0.0, low=-1e12, high=1e12, help="the fitness told for a penalised trial")
+
+
+def _rule(retries: int, then: str, penalty: float = 0.0) -> Any:
+    return field(default_factory=lambda: OutcomeRule(retries, then, penalty))
+
+
+@dataclass
+class OutcomesConfig:
+    """The policy per trial outcome (``ok`` is always told its fitness)."""
+
+    invalid: OutcomeRule = _rule(1, "penalise")      # toppled or rejected by the operator: once more, then penalise
+    link_fault: OutcomeRule = _rule(3, "stop")       # the link failed for good: retry, then stop (resumable)
+    aborted: OutcomeRule = _rule(0, "drop")          # a safety stop says nothing about the gait
+    suspect: OutcomeRule = _rule(0, "penalise")      # the exploit detector fired: penalise and flag it
+
+
+@dataclass
+class ExploitConfig:
+    """The exploit detector (report 9.1.6; :mod:`gaitlab.exploits`): a wheel may not count more
+    than the feet pushed the body, give or take ``slack_m``, nor faster than ``max_speed_factor``
+    times the fastest push the servos can make."""
+
+    enabled: bool = setting(True, help="check each trial's encoder trace for wheel spin")
+    window_s: float = setting(0.5, low=0.05, high=60.0, help="length of the windows the trace is checked over")
+    coast_s: float = setting(0.3, low=0.0, high=10.0, help="how long a push may keep the body rolling")
+    slack_m: float = setting(0.06, low=0.0, high=10.0, help="wheel travel per window allowed beyond the push")
+    push_factor: float = setting(1.0, low=0.1, high=100.0, help="multiplier on the feet's push travel")
+    max_speed_factor: float = setting(1.5, low=0.1, high=100.0, help="multiplier on the servos' fastest push speed")
+
+
+@dataclass
+class RetestConfig:
+    """Incumbent re-test: the ``top`` best policies (the optimiser's pick first) are run
+    ``repeats`` more times at the end, and every ``every`` trials if set; nothing is told."""
+
+    top: int = setting(0, low=0, high=100, help="policies re-tested (0: no re-test)")
+    repeats: int = setting(3, low=1, high=100, help="runs of each re-tested policy")
+    every: int = setting(0, low=0, high=1_000_000, help="also re-test every this many trials (0: only at the end)")
+
+
+@dataclass
+class ConsoleConfig:
+    """The operator console of robots that need a person (see docs/real-robot.md)."""
+
+    review_s: float = setting(5.0, low=0.0, high=3600.0, help="window after a trial to mark it invalid")
+    button: bool = setting(False, help="the robot's button (where it has one) also means ready")
+
+
+@dataclass
 class RunConfig:
     """The top level of a gaitlab run; the four plugin groups are filled by Hydra."""
 
@@ -83,11 +142,22 @@ class RunConfig:
     seed: int = setting(0, low=0, high=2**32 - 1, help="seeds the optimiser and the robot's noise")
     record: str = setting("trials.mcap", help="file name of the run's MCAP record")
     live: bool = setting(True, help="print a line per trial")
+    budget_minutes: float = setting(0.0, low=0.0, high=1e7,
+                                    help="stop starting trials after this much wall time (0: no time limit)")
+    operator: str = setting("auto", choices=("auto", "on", "off"),
+                            help="operator console: auto = on for robots that need a person (serial), off for the simulator")
+    limits: str = setting("refuse", choices=("refuse", "clip"),
+                          help="a table beyond the robot's joint limits: refuse it (outcome invalid) or clip it")
+    outcomes: OutcomesConfig = field(default_factory=OutcomesConfig)
+    exploits: ExploitConfig = field(default_factory=ExploitConfig)
+    retest: RetestConfig = field(default_factory=RetestConfig)
+    console: ConsoleConfig = field(default_factory=ConsoleConfig)
 
 
 def check_run_config(config: RunConfig) -> None:
     """Check the run-level settings (plugin settings are checked by their plugins' schemas)."""
-    check_config(config.protocol, "protocol")
-    for key in ("budget", "seed"):
+    for section in ("protocol", "outcomes", "exploits", "retest", "console"):
+        check_config(getattr(config, section), section)
+    for key in ("budget", "seed", "budget_minutes", "operator", "limits"):
         meta = {f.name: f.metadata for f in dataclasses.fields(RunConfig)}[key]
         _check_value(key, getattr(config, key), meta)

@@ -12,7 +12,7 @@ import time
 import pytest
 from mcap.reader import make_reader
 
-from conftest import run_gaitlab
+from helpers import run_gaitlab
 from gaitlab.recording import read_record, read_trials
 
 SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
@@ -70,8 +70,8 @@ def test_record_has_every_trial_metadata_and_hydra_output(outside):
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert [t["index"] for t in trials] == [0, 1, 2]
     assert all(t["outcome"] == "ok" and len(t["policy"]) == 12 for t in trials)
-    assert set(metadata["plugins"]) == {"gait", "optimiser", "fitness", "robot"}
-    assert metadata["plugins"]["gait"] == "interp4 (gaitlab 0.1.0)"
+    assert metadata["plugins"] == {"gait": "interp4 (gaitlab 0.1.0)", "optimiser": "bayes (gaitlab 0.1.0)",
+                                   "fitness": "encoder (gaitlab 0.1.0)", "robot": "pymunk (gaitlab 0.1.0)"}
     assert "budget: 3" in metadata["config"]["yaml"]
     assert (outside / "run" / ".hydra" / "config.yaml").is_file()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from conftest import EXAMPLES, ROOT, run_gaitlab
+from helpers import EXAMPLES, ROOT, run_gaitlab
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ from importlib import metadata
 
 import pytest
 
-from conftest import EXAMPLES, run_gaitlab
+from helpers import EXAMPLES, run_gaitlab
 from gaitlab.errors import UnknownPluginError
 from gaitlab.registry import Registry
 

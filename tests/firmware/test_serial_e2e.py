@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-QUICK = ["budget=3", "optimiser=random", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0"]
+QUICK = ["budget=3", "optimiser=random", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0",
+         "operator=off"]  # unattended: test_operator_e2e.py drives the console
 
 
 def gaitlab(sim, run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:

@@ -1,0 +1,30 @@
+"""The serial robot ``robot=serial``: the seed report's ESP32 board over USB or Bluetooth serial.
+
+The board runs the gaitlab firmware (``firmware/`` in the source tree; protocol in
+:mod:`gaitlab.plugins.robots.serial.protocol`). At connect the host opens the port (a path or
+a pyserial URL), checks ``identify`` (firmware name and protocol version) and sets the board's
+watchdog and rest pose. Each trial then runs in one of two modes:
+
+- ``mode=play`` (default): the joint table is uploaded in chunks (CRC-checked) and the board
+  plays it ``protocol.cycles`` times on its own timer, so the gait's timing does not depend on
+  the radio link; it reports encoder samples as it goes and the final counts at the end, then
+  lifts the legs to rest. The host feeds the board's watchdog (reading the IMU where fitted).
+- ``mode=stream``: the host sends ``set_servo`` for every joint at every step, as the report did,
+  and reads the encoders with ``get_encoder``.
+
+Link faults (an exception from the port, silence past ``silence_s``, the board's watchdog, or
+bytes garbled on the line) end the attempt; the robot resynchronises or reconnects with
+exponential backoff and runs the trial again. ``Telemetry.info["link_faults"]`` lists every
+fault of the trial and ``info["attempts"]`` how many it took.
+"""
+
+from gaitlab.hookspecs import hookimpl
+from gaitlab.plugins.robots.serial.robot import SerialConfig, SerialRobot
+
+__all__ = ["SerialConfig", "SerialRobot", "gaitlab_robots"]
+
+
+@hookimpl
+def gaitlab_robots() -> list[type]:
+    """The serial robot."""
+    return [SerialRobot]

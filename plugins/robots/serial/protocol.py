@@ -1,0 +1,226 @@
+"""The board's wire protocol on the host side: the command table and the codec.
+
+The command table is defined in the firmware (``firmware/lib/gaitlab_core/src/gaitlab/protocol.h``);
+this is its copy for the installed package, and ``tests/firmware/test_protocol_table.py`` fails
+when the two differ. Wire format (CmdMessenger-compatible): ``cmd,arg,...;`` text, ``,`` between
+fields, ``;`` after each command, ``/`` escapes the next byte.
+"""
+
+from __future__ import annotations
+
+import binascii
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+FIRMWARE_NAME = "gaitlab-fw"
+PROTOCOL_VERSION = 1
+MAX_MESSAGE = 250
+SERVO_COUNT = 10
+MAX_TABLE_STEPS = 1000
+MAX_TABLE_CELLS = 6000
+MIN_WATCHDOG_MS = 100
+MAX_WATCHDOG_MS = 60000
+
+FIELD_SEPARATOR = ord(",")
+COMMAND_SEPARATOR = ord(";")
+ESCAPE = ord("/")
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """One entry of the command table: ``args`` is ``i`` int, ``s`` text, trailing ``*`` more ints."""
+
+    id: int
+    name: str
+    args: str
+    direction: str
+    help: str
+
+
+COMMANDS: tuple[CommandSpec, ...] = (
+    CommandSpec(0, "error", "is", "BOARD", "a command was refused and not executed: its id (-1 if unknown) and why"),
+    CommandSpec(1, "hello", "", "HOST", "test the link; answered with hello_return"),
+    CommandSpec(2, "hello_return", "", "BOARD", "reply to hello"),
+    CommandSpec(3, "set_servo", "ii", "HOST", "servo id 0-9, angle 0-180 within the board's limits; no reply"),
+    CommandSpec(4, "set_led", "ii", "HOST", "led id 0-2, value 0 or 1; no reply"),
+    CommandSpec(5, "get_button", "i", "HOST", "button id 0-1; answered with button_return"),
+    CommandSpec(6, "button_return", "i", "BOARD", "button state 0 or 1"),
+    CommandSpec(7, "get_pot", "", "HOST", "answered with pot_return"),
+    CommandSpec(8, "pot_return", "i", "BOARD", "potentiometer 0-255"),
+    CommandSpec(9, "get_encoder", "i", "HOST", "encoder id 0 (left) or 1 (right); answered with encoder_return"),
+    CommandSpec(10, "encoder_return", "i", "BOARD", "count since the last reset_encoders"),
+    CommandSpec(11, "identify", "", "HOST", "answered with identify_return"),
+    CommandSpec(12, "identify_return", "siiii", "BOARD",
+                "firmware name, protocol version, servos, max table cells, imu fitted 0/1"),
+    CommandSpec(13, "ack", "i*", "BOARD", "the id of the command carried out, then its results"),
+    CommandSpec(14, "table_begin", "i*", "HOST", "steps, then the servo id of each column; answered with ack"),
+    CommandSpec(15, "table_rows", "i*", "HOST", "first step, then whole rows of angles; answered with ack(next step)"),
+    CommandSpec(16, "table_end", "i", "HOST",
+                "CRC-16/CCITT-FALSE of all angles in row order; answered with ack(steps)"),
+    CommandSpec(17, "play", "iii", "HOST",
+                "cycles, step period us, sample every n steps; ack, then samples, then play_done"),
+    CommandSpec(18, "sample", "iiii", "BOARD", "t us since play start, step index, left count, right count"),
+    CommandSpec(19, "play_done", "iiiii", "BOARD",
+                "t us, steps played, left count, right count, steps played late; then rest pose"),
+    CommandSpec(20, "stop", "", "HOST", "stop playing and go to the rest pose; answered with ack"),
+    CommandSpec(21, "rest", "", "HOST", "go to the rest pose (legs lifted); answered with ack"),
+    CommandSpec(22, "set_rest", "ii", "HOST", "servo id, rest angle within the servo's limits; answered with ack"),
+    CommandSpec(23, "reset_encoders", "", "HOST", "zero both encoder counts; answered with ack"),
+    CommandSpec(24, "get_imu", "", "HOST", "answered with imu_return, or error when no IMU is fitted"),
+    CommandSpec(25, "imu_return", "iiiiii", "BOARD", "accel x y z in mg, gyro x y z in 0.1 deg/s"),
+    CommandSpec(26, "set_watchdog", "i", "HOST", "host-silence timeout in ms (100-60000); answered with ack"),
+    CommandSpec(27, "ping", "", "HOST", "feeds the watchdog while a table plays; no reply"),
+    CommandSpec(28, "watchdog_fired", "i", "BOARD",
+                "the host was silent this many ms while servos were driven; now at rest"),
+)
+
+Cmd = IntEnum("Cmd", {c.name: c.id for c in COMMANDS})
+Cmd.__doc__ = "Command ids by name, e.g. ``Cmd.set_servo``."
+
+
+# ----------------------------------------------------------------------------- encoding
+
+
+def escape(text: str) -> bytes:
+    """A text field with ``,`` ``;`` and ``/`` escaped."""
+    out = bytearray()
+    for byte in text.encode("ascii"):
+        if byte in (FIELD_SEPARATOR, COMMAND_SEPARATOR, ESCAPE):
+            out.append(ESCAPE)
+        out.append(byte)
+    return bytes(out)
+
+
+def encode(command: int, *args: int | str) -> bytes:
+    """One message: ``cmd,arg,...;``. Raises ValueError if it would exceed the board's buffer."""
+    fields = [str(int(command)).encode()]
+    fields += [escape(a) if isinstance(a, str) else str(int(a)).encode() for a in args]
+    body = b",".join(fields)
+    if len(body) > MAX_MESSAGE:
+        raise ValueError(f"message of {len(body)} bytes exceeds the board's {MAX_MESSAGE}-byte limit")
+    return body + b";"
+
+
+def encode_fields(fields: list[str]) -> bytes:
+    """A message from its (text) fields, every field escaped."""
+    return b",".join(escape(f) for f in fields) + b";"
+
+
+# ----------------------------------------------------------------------------- decoding
+
+
+@dataclass(frozen=True)
+class Message:
+    """One decoded message: the command id and its unescaped argument fields."""
+
+    command: int
+    args: tuple[str, ...]
+
+    def int(self, index: int) -> int:
+        return int(self.args[index])
+
+    def ints(self) -> list[int]:
+        return [int(a) for a in self.args]
+
+    @property
+    def name(self) -> str:
+        return COMMANDS[self.command].name if 0 <= self.command < len(COMMANDS) else f"#{self.command}"
+
+
+class Decoder:
+    """Bytes in, messages out: the same framing rules as the firmware's Framer.
+
+    ``feed`` returns the complete messages' fields; over-long or malformed messages are counted in
+    ``dropped`` and skipped whole, never split.
+    """
+
+    def __init__(self) -> None:
+        self._raw = bytearray()
+        self._escaped = False
+        self._bad = False
+        self.dropped = 0
+
+    def feed(self, data: bytes) -> list[list[str]]:
+        out = []
+        for byte in data:
+            fields = self._push(byte)
+            if fields is not None:
+                out.append(fields)
+        return out
+
+    def _push(self, byte: int) -> list[str] | None:
+        if not self._raw and not self._bad and not self._escaped and byte in b" \r\n\t":
+            return None
+        if not self._escaped and byte == COMMAND_SEPARATOR:
+            raw, bad = bytes(self._raw), self._bad
+            self._raw.clear()
+            self._bad = False
+            if bad:
+                self.dropped += 1
+                return None
+            return split(raw) if raw else None
+        self._escaped = not self._escaped and byte == ESCAPE
+        if not 0x20 <= byte <= 0x7E or len(self._raw) >= MAX_MESSAGE:
+            self._bad = True
+        if not self._bad:
+            self._raw.append(byte)
+        return None
+
+
+def split(raw: bytes) -> list[str]:
+    """The unescaped fields of one raw message (without its ``;``)."""
+    fields, current, i = [], bytearray(), 0
+    while i < len(raw):
+        byte = raw[i]
+        if byte == ESCAPE and i + 1 < len(raw):
+            i += 1
+            current.append(raw[i])
+        elif byte == FIELD_SEPARATOR:
+            fields.append(current.decode("ascii"))
+            current = bytearray()
+        else:
+            current.append(byte)
+        i += 1
+    fields.append(current.decode("ascii"))
+    return fields
+
+
+def to_message(fields: list[str]) -> Message | None:
+    """A message from decoded fields, or None when the command field is not a known id."""
+    try:
+        command = int(fields[0])
+    except ValueError:
+        return None
+    if not 0 <= command < len(COMMANDS):
+        return None
+    return Message(command, tuple(fields[1:]))
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def table_crc(cells: np.ndarray) -> int:
+    """CRC-16/CCITT-FALSE of the angles in row order, as the board computes it."""
+    return binascii.crc_hqx(np.asarray(cells, dtype=np.uint8).tobytes(), 0xFFFF)
+
+
+def table_chunks(cells: np.ndarray) -> list[bytes]:
+    """``table_rows`` messages, each as many whole rows as fit the board's message buffer."""
+    messages, step = [], 0
+    while step < len(cells):
+        rows = 1
+        while step + rows < len(cells) and len(_rows_body(cells, step, rows + 1)) <= MAX_MESSAGE:
+            rows += 1
+        messages.append(encode(Cmd.table_rows, *_rows_values(cells, step, rows)))
+        step += rows
+    return messages
+
+
+def _rows_values(cells: np.ndarray, first: int, rows: int) -> list[int]:
+    return [first] + [int(v) for v in cells[first:first + rows].ravel()]
+
+
+def _rows_body(cells: np.ndarray, first: int, rows: int) -> bytes:
+    return b",".join(str(v).encode() for v in [int(Cmd.table_rows), *_rows_values(cells, first, rows)])

@@ -1,0 +1,434 @@
+"""``robot=serial``: the ESP32 robot (or its host-built simulator) over a serial link."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gaitlab.contracts import JointTable, Motion, Protocol, Robot, Signal, Telemetry
+from gaitlab.errors import ConfigError, LinkFaultError, RobotError
+from gaitlab.plugins.robots.serial.link import BoardRefused, Link, LinkFault, garbled, identify
+from gaitlab.plugins.robots.serial.protocol import (MAX_TABLE_CELLS, MAX_TABLE_STEPS, Cmd, encode, table_chunks,
+                                                    table_crc)
+from gaitlab.settings import setting
+
+JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
+
+
+@dataclass
+class SerialConfig:
+    """The serial robot: where it is, how to talk to it, and how it plays a trial."""
+
+    port: str = setting("", help="serial port path (/dev/ttyUSB0, /dev/rfcomm0) or pyserial URL")
+    baud: int = setting(115200, low=300, high=4_000_000, help="baud rate (ignored by Bluetooth SPP and ptys)")
+    reply_timeout_s: float = setting(2.0, low=0.05, high=60.0, help="longest wait for a reply to a command")
+    connect_timeout_s: float = setting(5.0, low=0.1, high=120.0,
+                                       help="how long identify is retried after opening (the board may be booting)")
+    silence_s: float = setting(1.0, low=0.05, high=60.0,
+                               help="a playing board silent this long is a lost link (Bluetooth out of range)")
+    mode: str = setting("play", choices=("play", "stream"),
+                        help="play: upload the table and the board plays it on its own timer; "
+                             "stream: send set_servo every step from the host, as the seed report did")
+    sample_every: int = setting(1, low=1, high=1000, help="play mode: the board reports encoders every n steps")
+    stream_sample_every: int = setting(1, low=1, high=1000, help="stream mode: read the encoders every n steps")
+    keepalive_s: float = setting(0.1, low=0.01, high=10.0,
+                                 help="play mode: how often the host feeds the board's watchdog (and reads the IMU)")
+    watchdog_ms: int = setting(1000, low=100, high=60000,
+                               help="the board goes to rest when the host is silent this long while servos are driven")
+    servo_map: dict[str, int] = setting({j: i for i, j in enumerate(JOINTS)},
+                                        help="joint name -> servo id (0-9) on the board")
+    servo_min_deg: list[int] = setting([0] * 10, low=0, high=180, help="lowest angle per servo id 0-9 (host check)")
+    servo_max_deg: list[int] = setting([180] * 10, low=0, high=180, help="highest angle per servo id 0-9 (host check)")
+    rest_pose_deg: dict[str, int] = setting({"left.1": 90, "left.2": 160, "left.3": 90,
+                                             "right.1": 90, "right.2": 20, "right.3": 90},
+                                            help="joint name -> servo angle of the rest pose (legs lifted)")
+    reconnect_attempts: int = setting(6, low=0, high=100, help="reconnects tried after a link fault before giving up")
+    backoff_s: float = setting(0.25, low=0.0, high=60.0, help="wait before the first reconnect; doubles each time")
+    backoff_max_s: float = setting(4.0, low=0.0, high=600.0, help="longest wait between reconnects")
+    trial_attempts: int = setting(3, low=1, high=20, help="attempts of one trial when link faults interrupt it")
+    ready_button: int = setting(0, low=0, high=1, help="the board's button the operator presses when the robot is reset")
+    wheel_diameter_m: float = setting(0.106, low=0.001, high=10.0, help="rear wheel diameter (exploit detector)")
+    encoder_ppr: int = setting(400, low=1, high=1_000_000, help="encoder counts per wheel revolution")
+    leg_mm: list[float] = setting([30.0, 60.0, 85.0], low=1.0, high=2000.0,
+                                  help="coxa, femur and tibia lengths (exploit detector's leg kinematics)")
+    coxa_speed_deg_s: float = setting(375.0, low=1.0, high=10000.0,
+                                      help="rated speed of the coxa servos (HS-422: 60 deg in 0.16 s)")
+    mirror_right: bool = setting(True, help="right servos mounted mirror-image (servo angle s acts as 180 - s)")
+
+
+class SerialRobot(Robot):
+    """The board over pyserial: handshake with identify, then play (or stream) each trial.
+
+    A link fault (an exception, or silence past ``silence_s``) ends the attempt: the robot
+    resynchronises or reconnects with backoff and runs the trial again; every fault is kept in
+    ``Telemetry.info["link_faults"]``.
+    """
+
+    name = "serial"
+    Config = SerialConfig
+    joints = JOINTS
+    exclusive = True  # one port, one robot: sweeps over it run one job at a time
+    needs_operator = True  # a person rights the robot between trials: the console is on by default
+
+    def __init__(self, config: Any = None, seed: int = 0):
+        super().__init__(config, seed)
+        self.link: Link | None = None
+        self.board: dict[str, Any] = {}
+        self.reconnects = 0
+
+    @classmethod
+    def conformance_config(cls) -> SerialConfig | None:
+        """A config for the conformance suite when ``GAITLAB_SERIAL_PORT`` names a board, else None."""
+        port = os.environ.get("GAITLAB_SERIAL_PORT")
+        return SerialConfig(port=port) if port else None
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def connect(self) -> None:
+        self._check_config()
+        self._open()
+        super().connect()
+
+    def close(self) -> None:
+        if self.link is not None:
+            try:
+                self.link.command(Cmd.rest)
+            except RobotError:
+                pass
+            self.link.close()
+            self.link = None
+        super().close()
+
+    def rest(self, seconds: float) -> None:
+        self._with_recovery(lambda: self._link().request(Cmd.rest), "rest")
+        time.sleep(seconds)
+
+    def describe(self) -> dict[str, Any]:
+        return {"port": self.config.port, "mode": self.config.mode, **self.board}
+
+    def motion(self) -> Motion:
+        """The report's platform: the exploit detector's geometry, from this config."""
+        cfg = self.config
+        coxa, femur, tibia = (mm / 1000.0 for mm in cfg.leg_mm)
+        return Motion(metres_per_pulse=math.pi * cfg.wheel_diameter_m / cfg.encoder_ppr,
+                      legs=(("left.1", "left.2", "left.3"), ("right.1", "right.2", "right.3")),
+                      coxa_m=coxa, femur_m=femur, tibia_m=tibia, ground_z_m=-tibia,
+                      coxa_speed_deg_s=cfg.coxa_speed_deg_s, mirrored=(False, cfg.mirror_right))
+
+    def joint_limits(self) -> dict[str, tuple[float, float]]:
+        """Each mapped joint's servo limits (robot.servo_min_deg/servo_max_deg), checked before sending."""
+        cfg = self.config
+        return {joint: (float(cfg.servo_min_deg[servo]), float(cfg.servo_max_deg[servo]))
+                for joint, servo in cfg.servo_map.items()}
+
+    def button(self) -> bool:
+        """The board's ready button (robot.ready_button), read with get_button."""
+        reply = self._link().request(Cmd.get_button, self.config.ready_button, reply=Cmd.button_return)
+        return bool(reply.int(0))
+
+    def _link(self) -> Link:
+        if self.link is None:
+            raise LinkFault(f"no link to {self.config.port}")
+        return self.link
+
+    def _open(self) -> None:
+        self.link = Link(self.config.port, self.config.baud, self.config.reply_timeout_s)
+        try:
+            self.link.resync()
+            self.board = identify(self.link, self.config.connect_timeout_s)
+            self._configure_board()
+        except Exception:
+            self.link.close()
+            self.link = None
+            raise
+
+    def _configure_board(self) -> None:
+        link = self._link()
+        link.request(Cmd.stop)  # after a reconnect the board may still be playing the interrupted trial
+        link.request(Cmd.set_watchdog, self.config.watchdog_ms)
+        for joint, angle in self.config.rest_pose_deg.items():
+            link.request(Cmd.set_rest, self.config.servo_map[joint], int(angle))
+
+    def _check_config(self) -> None:
+        cfg = self.config
+        unknown = sorted(set(cfg.servo_map) - set(JOINTS)) + sorted(set(cfg.rest_pose_deg) - set(cfg.servo_map))
+        if unknown:
+            raise ConfigError(f"robot.servo_map/rest_pose_deg name unknown joint {unknown[0]!r}; joints are "
+                              f"{', '.join(JOINTS)}")
+        ids = list(cfg.servo_map.values())
+        if len(set(ids)) != len(ids) or not all(0 <= i < 10 for i in ids):
+            raise ConfigError(f"robot.servo_map={dict(cfg.servo_map)} must give each joint its own servo id 0-9")
+        for joint, angle in cfg.rest_pose_deg.items():
+            self._check_angle(joint, angle, "robot.rest_pose_deg")
+
+    def _check_angle(self, joint: str, angle: float, what: str) -> None:
+        servo = self.config.servo_map[joint]
+        low, high = self.config.servo_min_deg[servo], self.config.servo_max_deg[servo]
+        if not low <= angle <= high:
+            raise RobotError(f"{what}: {joint} (servo {servo}) at {angle:g} deg is outside its limits "
+                             f"[{low}, {high}]; change the gait's range or robot.servo_min_deg/servo_max_deg")
+
+    # ------------------------------------------------------------------ link faults
+
+    def _with_recovery(self, action: Any, what: str) -> Any:
+        for attempt in range(2):
+            try:
+                return action()
+            except LinkFault as fault:
+                if attempt:
+                    raise
+                self._recover(fault)
+        return None
+
+    def _recover(self, fault: Exception) -> str:
+        """Resynchronise the open link, or reconnect with exponential backoff."""
+        if self.link is not None:
+            try:
+                self.link.resync()
+                identify(self.link, min(1.0, self.config.connect_timeout_s))
+                self._configure_board()
+                return "resync"
+            except RobotError:
+                self.link.close()
+                self.link = None
+        return self._reconnect(fault)
+
+    def _reconnect(self, fault: Exception) -> str:
+        cfg, last = self.config, fault
+        started = time.monotonic()
+        for attempt in range(cfg.reconnect_attempts):
+            time.sleep(min(cfg.backoff_s * 2 ** attempt, cfg.backoff_max_s))
+            try:
+                self._open()
+                self.reconnects += 1
+                return f"reconnect after {attempt + 1} attempt(s)"
+            except RobotError as exc:
+                last = exc
+        raise RobotError(f"lost the board at {cfg.port} and {cfg.reconnect_attempts} reconnects over "
+                         f"{time.monotonic() - started:.1f} s failed (last: {last}); check its power, cable or "
+                         f"Bluetooth range, or raise robot.reconnect_attempts")
+
+    # ------------------------------------------------------------------ trials
+
+    def _run_trial(self, table: JointTable, protocol: Protocol, trial_index: int) -> Telemetry:
+        cells, servos = self._cells(table)
+        faults: list[dict[str, Any]] = []
+        for attempt in range(1, self.config.trial_attempts + 1):
+            started = time.monotonic()
+            try:
+                if self.link is None:
+                    raise LinkFault(f"no link to {self.config.port}")
+                telemetry = self._attempt(table, cells, servos, protocol)
+            except (LinkFault, BoardRefused) as fault:
+                if isinstance(fault, BoardRefused) and not garbled(fault):
+                    raise
+                faults.append({"attempt": attempt, "fault": str(fault), "after_s": round(time.monotonic() - started, 3)})
+                if attempt < self.config.trial_attempts:
+                    faults[-1]["recovery"] = self._recover(fault)
+                continue
+            telemetry.info.update(self._info(trial_index, attempt, faults))
+            return telemetry
+        raise LinkFaultError(f"trial {trial_index} failed {len(faults)} times on link faults (last: "
+                             f"{faults[-1]['fault']}); check the link to {self.config.port} or raise robot.trial_attempts")
+
+    def _info(self, trial_index: int, attempt: int, faults: list[dict[str, Any]]) -> dict[str, Any]:
+        return {"robot": "serial", "mode": self.config.mode, "trial_index": trial_index, "attempts": attempt,
+                "link_faults": faults, "firmware": f"{self.board.get('firmware')} v{self.board.get('protocol')}"}
+
+    def _attempt(self, table: JointTable, cells: np.ndarray, servos: list[int], protocol: Protocol) -> Telemetry:
+        if self.config.mode == "stream":
+            return self._stream(table, cells, servos, protocol)
+        return self._play(table, cells, servos, protocol)
+
+    def _cells(self, table: JointTable) -> tuple[np.ndarray, list[int]]:
+        """The table as whole degrees per servo, checked against the host's limits."""
+        missing = [j for j in table.joints if j not in self.config.servo_map]
+        if missing:
+            raise RobotError(f"the gait drives joint {missing[0]!r}, which robot.servo_map does not map to a servo; "
+                             f"add it to robot.servo_map")
+        cells = np.rint(np.asarray(table.angles, dtype=float)).astype(int)
+        for column, joint in enumerate(table.joints):
+            worst = cells[:, column].min(), cells[:, column].max()
+            for angle in worst:
+                self._check_angle(joint, int(angle), "joint table")
+        return cells, [self.config.servo_map[j] for j in table.joints]
+
+    # ------------------------------------------------------------------ play mode
+
+    def _upload(self, cells: np.ndarray, servos: list[int]) -> None:
+        if len(cells) > MAX_TABLE_STEPS or cells.size > MAX_TABLE_CELLS:
+            raise RobotError(f"a table of {len(cells)} steps x {len(servos)} servos does not fit the board "
+                             f"({MAX_TABLE_STEPS} steps, {MAX_TABLE_CELLS} cells); lower protocol.steps")
+        link = self._link()
+        link.request(Cmd.table_begin, len(cells), *servos)
+        for chunk in table_chunks(cells):
+            link.send(chunk)
+            link.expect(Cmd.ack, "table_rows", command=Cmd.table_rows)
+        link.request(Cmd.table_end, table_crc(cells))
+
+    def _play(self, table: JointTable, cells: np.ndarray, servos: list[int], protocol: Protocol) -> Telemetry:
+        self._upload(cells, servos)
+        link, cfg = self._link(), self.config
+        period_us = int(round(protocol.step_period_s * 1e6))
+        link.request(Cmd.play, protocol.cycles, period_us, cfg.sample_every)
+        recording = _PlayRecording(cells, protocol.step_period_s)
+        started = time.monotonic()
+        deadline = started + protocol.gait_s + cfg.silence_s + 2.0
+        next_keepalive = started
+        while recording.done is None:
+            now = time.monotonic()
+            if now >= next_keepalive:
+                link.send(encode(Cmd.get_imu if self.board.get("imu") else Cmd.ping))
+                next_keepalive = now + cfg.keepalive_s
+            message = link.poll(min(0.01, max(0.0, next_keepalive - now)))
+            if message is not None:
+                recording.take(message, time.monotonic() - started)
+            elif time.monotonic() - link.last_rx > cfg.silence_s or time.monotonic() > deadline:
+                raise LinkFault(f"the board at {cfg.port} went silent for {time.monotonic() - link.last_rx:.2f} s "
+                                f"while playing")
+        return recording.telemetry(table.joints, self.board)
+
+    # ------------------------------------------------------------------ stream mode
+
+    def _stream(self, table: JointTable, cells: np.ndarray, servos: list[int], protocol: Protocol) -> Telemetry:
+        link, cfg = self._link(), self.config
+        link.request(Cmd.reset_encoders)
+        total = len(cells) * protocol.cycles
+        rec = _StreamRecording()
+        t0 = time.monotonic()
+        for k in range(total):
+            _sleep_until(t0 + k * protocol.step_period_s)
+            messages = [encode(Cmd.set_servo, s, int(a)) for s, a in zip(servos, cells[k % len(cells)])]
+            sample = k % cfg.stream_sample_every == 0
+            if sample:
+                messages += [encode(Cmd.get_encoder, 0), encode(Cmd.get_encoder, 1)]
+            link.send(*messages)
+            rec.command_t.append(time.monotonic() - t0)
+            rec.command_deg.append(cells[k % len(cells)])
+            rec.pending += 2 if sample else 0
+            rec.collect(link, t0, cfg.silence_s)
+        _sleep_until(t0 + total * protocol.step_period_s)
+        link.send(encode(Cmd.get_encoder, 0), encode(Cmd.get_encoder, 1))
+        rec.pending += 2
+        rec.finish(link, t0, cfg.reply_timeout_s)
+        link.request(Cmd.rest)
+        return rec.telemetry(table.joints)
+
+
+def _sleep_until(t: float) -> None:
+    delay = t - time.monotonic()
+    if delay > 0:
+        time.sleep(delay)
+
+
+class _PlayRecording:
+    """What the board reports while it plays: samples, IMU readings, then play_done."""
+
+    def __init__(self, cells: np.ndarray, period_s: float):
+        self.cells, self.period_s = cells, period_s
+        self.samples: list[tuple[float, int, int, int]] = []
+        self.imu: list[tuple[float, list[int]]] = []
+        self.done: list[int] | None = None
+        self.board_errors: list[str] = []
+
+    def take(self, message: Any, host_t: float) -> None:
+        if message.command == Cmd.sample:
+            t_us, step, left, right = message.ints()
+            self.samples.append((t_us * 1e-6, step, left, right))
+        elif message.command == Cmd.imu_return and self.samples:
+            self.imu.append((host_t, message.ints()))
+        elif message.command == Cmd.play_done:
+            self.done = message.ints()
+        elif message.command == Cmd.watchdog_fired:
+            raise LinkFault(f"the board's watchdog fired mid-trial ({message.args[0]} ms without the host)")
+        elif message.command == Cmd.error:
+            self.board_errors.append(",".join(message.args))
+
+    def telemetry(self, joints: tuple[str, ...], board: dict[str, Any]) -> Telemetry:
+        assert self.done is not None
+        t_end_us, played, left, right, late = self.done
+        t = np.array([s[0] for s in self.samples] + [t_end_us * 1e-6], dtype=float)
+        counts = np.array([s[2:] for s in self.samples] + [(left, right)], dtype=np.int64).reshape(-1, 2)
+        command_t = self._command_times(played)
+        command_deg = self.cells[np.arange(played) % len(self.cells)].astype(float)
+        signals = {}
+        if self.imu:
+            imu_t = np.array([i[0] for i in self.imu])
+            keep = np.concatenate([[True], np.diff(imu_t) > 0])
+            signals["imu"] = Signal(imu_t[keep], np.array([i[1] for i in self.imu], dtype=float)[keep],
+                                    ("ax_mg", "ay_mg", "az_mg", "gx_ddps", "gy_ddps", "gz_ddps"), "mg, 0.1 deg/s")
+        info = {"steps_played": played, "late_steps": late, "board_errors": self.board_errors,
+                "clock": "board", "imu_fitted": bool(board.get("imu"))}
+        return Telemetry(t, counts, command_t, command_deg, tuple(joints), signals, info)
+
+    def _command_times(self, played: int) -> np.ndarray:
+        """When each step was applied: its sample's board time, else the board's schedule from the
+        last sample (with ``sample_every`` > 1, or a sample lost on the line)."""
+        measured = {step: t for t, step, _, _ in self.samples}
+        times: list[float] = []
+        anchor_t, anchor_k = 0.0, 0
+        for k in range(played):
+            value = measured.get(k, anchor_t + (k - anchor_k) * self.period_s)
+            if times and value <= times[-1]:
+                value = times[-1] + 1e-6
+            times.append(value)
+            if k in measured:
+                anchor_t, anchor_k = value, k
+        return np.array(times, dtype=float)
+
+
+class _StreamRecording:
+    """Stream mode: host times of each step's set_servo, encoder replies as they come."""
+
+    def __init__(self) -> None:
+        self.command_t: list[float] = []
+        self.command_deg: list[np.ndarray] = []
+        self.encoder_t: list[float] = []
+        self.counts: list[tuple[int, int]] = []
+        self.pending = 0
+        self._left: int | None = None
+        self._asked_at: float | None = None
+
+    def collect(self, link: Link, t0: float, silence_s: float) -> None:
+        while self.pending:
+            message = link.poll(0.0)
+            if message is None:
+                break
+            self._take(message, time.monotonic() - t0)
+        if self.pending and time.monotonic() - link.last_rx > silence_s:
+            raise LinkFault(f"the board at {link.port_name} stopped answering get_encoder "
+                            f"({time.monotonic() - link.last_rx:.2f} s silent)")
+
+    def finish(self, link: Link, t0: float, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while self.pending:
+            message = link.poll(max(0.0, deadline - time.monotonic()))
+            if message is None:
+                raise LinkFault(f"the board at {link.port_name} did not answer get_encoder within {timeout_s:.1f} s")
+            self._take(message, time.monotonic() - t0)
+
+    def _take(self, message: Any, t: float) -> None:
+        if message.command == Cmd.watchdog_fired:
+            raise LinkFault(f"the board's watchdog fired mid-trial ({message.args[0]} ms without the host)")
+        if message.command == Cmd.error:
+            raise BoardRefused(message, "a streamed command")
+        if message.command != Cmd.encoder_return:
+            return
+        self.pending -= 1
+        if self._left is None:
+            self._left = message.int(0)
+            return
+        if not self.encoder_t or t > self.encoder_t[-1]:
+            self.encoder_t.append(t)
+            self.counts.append((self._left, message.int(0)))
+        self._left = None
+
+    def telemetry(self, joints: tuple[str, ...]) -> Telemetry:
+        return Telemetry(np.array(self.encoder_t, dtype=float), np.array(self.counts, dtype=np.int64).reshape(-1, 2),
+                         np.array(self.command_t, dtype=float), np.array(self.command_deg, dtype=float),
+                         tuple(joints), {}, {"clock": "host"})

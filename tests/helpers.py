@@ -1,0 +1,44 @@
+"""Test helpers: run the real ``gaitlab`` command, install real plugin distributions."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "tests" / "plugin_examples"
+
+
+@dataclass
+class Completed:
+    code: int
+    stdout: str
+    stderr: str
+
+
+def run_gaitlab(*args: str, cwd: Path, extra_path: list[Path] = (), timeout: float = 300,
+                env: dict[str, str] | None = None, python: str = sys.executable) -> Completed:
+    """Run ``python -m gaitlab ARGS`` as a user would, from ``cwd``."""
+    full_env = {k: v for k, v in os.environ.items() if k != "GAITLAB_TRACEBACK"}
+    full_env.update(env or {})
+    if extra_path:
+        full_env["PYTHONPATH"] = os.pathsep.join(str(p) for p in extra_path)
+    proc = subprocess.run([python, "-m", "gaitlab", *args], cwd=cwd, env=full_env, capture_output=True,
+                          text=True, timeout=timeout)
+    return Completed(proc.returncode, proc.stdout, proc.stderr)
+
+
+def pip_install_target(source: Path, target: Path) -> Path:
+    """``pip install --target`` a plugin distribution: a real install, with its entry points.
+
+    The build runs on a copy, so the source tree gets no build folders.
+    """
+    copy = target.with_name(target.name + "-src")
+    shutil.copytree(source, copy)
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+                    "--target", str(target), str(copy)], check=True, capture_output=True, timeout=300)
+    return target

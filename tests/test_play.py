@@ -1,0 +1,72 @@
+"""``gaitlab play``: a run's gait played again, on any robot, and exported as a joint table."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from helpers import run_gaitlab
+from gaitlab.recording import read_record
+from gaitlab.registry import Registry
+
+SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("played")
+    result = run_gaitlab("budget=8", "gait=osc", "seed=1", *SHORT, "hydra.run.dir=run", cwd=folder)
+    assert result.code == 0, result.stderr
+    return folder / "run"
+
+
+def test_play_repeats_the_recommendation_and_reports_mean_and_spread(run_folder):
+    result = run_gaitlab("play", str(run_folder), "--repeat", "3", "robot.noise=false", "--out", "p",
+                         cwd=run_folder.parent)
+    assert result.code == 0, result.stderr
+    played = read_record(run_folder.parent / "p" / "trials.mcap")
+    recommended = read_record(run_folder / "trials.mcap").recommendation["policy"]
+    assert [t.record.policy for t in played.trials] == [recommended] * 3
+    values = {t.record.fitness for t in played.trials}
+    assert len(values) == 1  # noise off: the simulator repeats itself exactly
+    assert f"fitness mean {values.pop():.1f}, sd 0.0" in result.stdout
+
+
+def test_play_a_trial_on_another_robot(run_folder):
+    log = run_folder / "trials.mcap"
+    result = run_gaitlab("play", str(run_folder), "--trial", "6", "--repeat", "2", "robot=replay",
+                         f"robot.log={log}", "--out", "q", cwd=run_folder.parent)
+    assert result.code == 0, result.stderr
+    logged = read_record(log).trials[6].record
+    played = read_record(run_folder.parent / "q" / "trials.mcap").trials
+    assert [t.record.fitness for t in played] == [logged.fitness] * 2
+    assert "trial 6 played 2 times on robot replay" in result.stdout
+
+
+def test_export_the_joint_table_without_a_robot(run_folder):
+    cwd = run_folder.parent
+    assert run_gaitlab("play", str(run_folder), "--repeat", "0", "--export", "g.csv", cwd=cwd).code == 0
+    assert run_gaitlab("play", str(run_folder), "--repeat", "0", "--export", "g.json", cwd=cwd).code == 0
+    with open(cwd / "g.csv") as stream:
+        rows = list(csv.reader(stream))
+    table = json.loads((cwd / "g.json").read_text())
+    gait = Registry.load().get("gait", "osc").cls()
+    expected = gait.render(np.array(table["policy"]), 200)
+    assert rows[0] == ["step", "t_s", *(f"{j}_deg" for j in expected.joints)]
+    assert len(rows) == 201 and table["steps"] == 200 and table["joints"] == list(expected.joints)
+    np.testing.assert_allclose(np.array(rows[1:], dtype=float)[:, 2:], expected.angles, atol=1e-4)
+    np.testing.assert_allclose(table["angles_deg"], expected.angles, atol=1e-4)
+    assert table["policy"] == read_record(run_folder / "trials.mcap").recommendation["policy"]
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--trial", "99"], "--trial 99 is not in the record; it holds trials 0 to 7"),
+    (["--export", "g.txt", "--repeat", "0"], "give a file ending in .csv or .json"),
+    (["robot=nope"], "unknown robot 'nope'"),
+])
+def test_play_errors_are_one_line(run_folder, args, expected):
+    result = run_gaitlab("play", str(run_folder), *args, cwd=run_folder.parent)
+    assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and expected in result.stderr

@@ -1,0 +1,124 @@
+"""``robot=replay``: recorded trials answered again, re-scored, reproduced; logs are data, not code."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from helpers import run_gaitlab
+from gaitlab.checks import check_robot, sample_table
+from gaitlab.contracts import Protocol
+from gaitlab.recording import TrialRecord, TrialRecorder, read_record
+from gaitlab.plugins.robots.replay import ReplayConfig, ReplayRobot
+
+SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
+ORIGINAL = ("budget=20", "seed=3", "optimiser=hillclimb", *SHORT)
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory) -> Path:
+    """A recorded simulator run to replay."""
+    folder = tmp_path_factory.mktemp("logged")
+    result = run_gaitlab(*ORIGINAL, "hydra.run.dir=run", cwd=folder)
+    assert result.code == 0, result.stderr
+    return folder / "run" / "trials.mcap"
+
+
+def replay(cwd: Path, log: Path, *overrides: str, folder: str = "replayed"):
+    result = run_gaitlab("robot=replay", f"robot.log={log}", *overrides, f"hydra.run.dir={folder}", cwd=cwd)
+    assert result.code == 0, result.stderr
+    return read_record(cwd / folder / "trials.mcap")
+
+
+def answers(record) -> Counter:
+    return Counter(t.record.info["replay"]["answer"] for t in record.trials)
+
+
+def test_same_optimiser_seed_and_fitness_reproduce_the_run_exactly(outside, logged):
+    original, again = read_record(logged), replay(outside, logged, *ORIGINAL)
+    assert [(t.record.policy, t.record.fitness) for t in again.trials] == \
+        [(t.record.policy, t.record.fitness) for t in original.trials]
+    assert again.recommendation["policy"] == original.recommendation["policy"]
+    assert answers(again) == {"logged": 20}
+
+
+def test_another_fitness_rescores_the_logged_trials(outside, logged):
+    again = replay(outside, logged, *ORIGINAL, "fitness.alpha=0.2")
+    original = {t.record.index: t.record for t in read_record(logged).trials}
+    scored = [t.record for t in again.trials if t.record.info["replay"]["answer"] == "logged"]
+    assert len(scored) >= 5  # the random starts come before any decision the new fitness changes
+    for record in scored:
+        c1, c2 = original[record.index].final_counts
+        assert record.fitness == pytest.approx((c1 + c2) - 0.2 * abs(c1 - c2))
+        assert record.info["replay"]["logged_fitness"] == original[record.index].fitness
+
+
+def test_a_policy_never_tried_is_answered_by_the_nearest_logged_trial(outside, logged):
+    again = replay(outside, logged, "optimiser=random", "seed=11", "budget=6", *SHORT)
+    original = {t.record.index: t for t in read_record(logged).trials}
+    assert answers(again) == {"nearest": 6}
+    for trial in again.trials:
+        source = original[trial.record.info["replay"]["source_trial"]]
+        tried = trial.telemetry.command_deg
+        distances = [np.sqrt(((t.telemetry.command_deg - tried) ** 2).mean()) for t in original.values()]
+        assert trial.record.info["replay"]["distance_deg"] == pytest.approx(min(distances), abs=1e-3)
+        assert trial.record.fitness == source.record.fitness  # same fitness, same telemetry
+        np.testing.assert_array_equal(trial.telemetry.encoder_counts, source.telemetry.encoder_counts)
+
+
+def test_replay_passes_the_public_robot_check(outside):
+    result = run_gaitlab("budget=3", "protocol.steps=20", "protocol.cycles=1", "protocol.rest_s=0", "live=false",
+                         "hydra.run.dir=short", cwd=outside)
+    assert result.code == 0, result.stderr
+    robot = ReplayRobot(ReplayConfig(log=str(outside / "short" / "trials.mcap")), seed=0)
+    check_robot(robot, sample_table(("left.1", "left.2", "left.3", "right.1", "right.2", "right.3"), 20),
+                Protocol(steps=20, cycles=1, rest_s=0.1))
+
+
+def test_a_cut_off_log_replays_its_readable_trials(outside, logged):
+    data = logged.read_bytes()
+    cut = outside / "cut.mcap"
+    cut.write_bytes(data[:len(data) // 2])
+    readable = len(read_record(cut).trials)
+    result = run_gaitlab("robot=replay", f"robot.log={cut}", *ORIGINAL, "hydra.run.dir=r", cwd=outside)
+    assert result.code == 0, result.stderr
+    assert f"replaying its {readable} readable trials" in result.stderr
+    assert answers(read_record(outside / "r" / "trials.mcap"))["logged"] == readable
+
+
+@pytest.mark.parametrize("log, expected", [
+    ("", "robot.log is not set"),
+    ("notes.mcap", "is not a gaitlab MCAP record"),
+    ("missing.mcap", "cannot read record"),
+])
+def test_a_bad_log_is_one_line(outside, log, expected):
+    (outside / "notes.mcap").write_text("not mcap at all\n")
+    result = run_gaitlab("robot=replay", f"robot.log={log}", "budget=2", *SHORT, "hydra.run.dir=r", cwd=outside)
+    assert result.code == 2
+    assert result.stderr.startswith("gaitlab: error: ") and expected in result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_another_protocol_is_refused_with_the_fix(outside, logged):
+    result = run_gaitlab("robot=replay", f"robot.log={logged}", "budget=2", "hydra.run.dir=r", cwd=outside)
+    assert result.code == 2 and "replay it with protocol.steps=200 protocol.cycles=1" in result.stderr
+
+
+def test_nothing_in_a_log_is_executed(outside, logged):
+    """A log carrying what looks like code (Hydra targets, pickles, Python) is just strings."""
+    hostile = outside / "hostile.mcap"
+    marker = outside / "pwned"
+    source = read_record(logged)
+    payload = {"_target_": "os.system", "_args_": [f"touch {marker}"], "pickle": "cos\nsystem\n(S'touch x'\ntR.",
+               "python": f"__import__('os').system('touch {marker}')"}
+    metadata = {**source.metadata, "config": {"yaml": f"_target_: os.system\ncommand: touch {marker}\n"}}
+    with TrialRecorder(hostile, metadata) as recorder:
+        for trial in source.trials[:3]:
+            record = TrialRecord(**{**trial.record.__dict__, "info": payload})
+            recorder.write_trial(record, trial.telemetry)
+    again = replay(outside, hostile, *ORIGINAL, "budget=3")
+    assert not marker.exists()
+    assert again.trials[0].record.info["logged_info"] == payload

@@ -1,0 +1,143 @@
+"""``gaitlab resume``: a cut-off run goes on as if it had never stopped, in the same record."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+from helpers import run_gaitlab
+from gaitlab import composition, runner
+from gaitlab.errors import RecordError
+from gaitlab.recording import TrialRecorder, read_record
+from gaitlab.registry import Registry
+from gaitlab.resume import resume
+
+SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
+REGISTRY = Registry.load()
+# Past every built-in's first batch (5 random starts, a population of 10, pycma's 11, 10 Sobol
+# points), so the resumed asks come from optimiser state built by the replayed tells.
+BUDGET, CUT = 16, 12
+
+
+def compose_run(*overrides: str):
+    composition.store_schemas(REGISTRY)
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module=composition.CONFIG_MODULE, version_base=None):
+        return compose(config_name=composition.CONFIG_NAME, overrides=list(overrides))
+
+
+def run_in_process(out: Path, *overrides: str) -> list[int]:
+    """Run to the end; return the record's size after each trial (each trial is on disk by then)."""
+    sizes: list[int] = []
+    cfg = compose_run(*overrides)
+    runner.run(cfg, REGISTRY, out, progress=lambda run, _: sizes.append((out / "trials.mcap").stat().st_size))
+    return sizes
+
+
+def trials(path: Path) -> list[tuple[int, list[float], float]]:
+    return [(t.record.index, t.record.policy, t.record.fitness) for t in read_record(path).trials]
+
+
+@pytest.mark.parametrize("optimiser", REGISTRY.names("optimiser"))
+def test_resumed_run_asks_what_the_uninterrupted_run_asked(tmp_path, optimiser):
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    sizes = run_in_process(whole, f"optimiser={optimiser}", "gait=interp3", f"budget={BUDGET}", "seed=4",
+                           "live=false", *SHORT)
+    cut.mkdir()
+    middle_of_trial = (sizes[CUT - 1] + sizes[CUT]) // 2  # a power cut while trial CUT was being written
+    (cut / "trials.mcap").write_bytes((whole / "trials.mcap").read_bytes()[:middle_of_trial])
+    assert len(read_record(cut / "trials.mcap").trials) == CUT
+
+    summary = resume(cut, REGISTRY)
+
+    assert trials(cut / "trials.mcap") == trials(whole / "trials.mcap")
+    assert summary.recommendation.policy.tolist() == read_record(whole / "trials.mcap").recommendation["policy"]
+    assert read_record(cut / "trials.mcap").complete
+
+
+def test_sigkill_then_resume_is_the_uninterrupted_run(outside):
+    args = ("budget=30", "seed=2", *SHORT)
+    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", *args, "hydra.run.dir=killed"], cwd=outside,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    seen, deadline = 0, time.monotonic() + 120
+    while seen < 8 and time.monotonic() < deadline:
+        seen += proc.stdout.readline().startswith("trial ")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    kept = len(read_record(outside / "killed" / "trials.mcap").trials)
+    assert 8 <= kept < 30
+
+    resumed = run_gaitlab("resume", "killed", cwd=outside)
+    whole = run_gaitlab(*args, "hydra.run.dir=whole", cwd=outside)
+
+    assert resumed.code == 0 and whole.code == 0, resumed.stderr + whole.stderr
+    assert [line.split()[1] for line in resumed.stdout.splitlines() if line.startswith("trial ")] == \
+        [f"{k}/30" for k in range(kept + 1, 31)]  # only the missing trials ran
+    record = read_record(outside / "killed" / "trials.mcap")
+    assert record.complete and record.metadata["resume"]["count"] == "1"
+    assert trials(outside / "killed" / "trials.mcap") == trials(outside / "whole" / "trials.mcap")
+    assert record.recommendation == read_record(outside / "whole" / "trials.mcap").recommendation
+    assert sorted(p.name for p in (outside / "killed").iterdir()) == [".hydra", "gaitlab.log", "trials.mcap"]
+
+
+def test_ctrl_c_then_resume_then_extend(outside):
+    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=20", *SHORT, "hydra.run.dir=run"],
+                            cwd=outside, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = 0
+    while seen < 3:
+        seen += proc.stdout.readline().startswith("trial ")
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+
+    assert run_gaitlab("resume", "run", cwd=outside).code == 0
+    done = run_gaitlab("resume", "run", cwd=outside)
+    assert done.code == 2 and "is complete (20 of 20 trials)" in done.stderr and "budget=" in done.stderr
+    extended = run_gaitlab("resume", "run", "budget=24", cwd=outside)
+    assert extended.code == 0, extended.stderr
+    whole = run_gaitlab("budget=24", *SHORT, "hydra.run.dir=whole", cwd=outside)
+    assert whole.code == 0
+    assert trials(outside / "run" / "trials.mcap") == trials(outside / "whole" / "trials.mcap")
+    assert read_record(outside / "run" / "trials.mcap").metadata["resume"]["count"] == "2"
+
+
+def test_a_record_of_another_seed_is_refused_and_left_as_it_was(outside):
+    assert run_gaitlab("optimiser=hillclimb", "budget=6", *SHORT, "hydra.run.dir=run", cwd=outside).code == 0
+    path = outside / "run" / "trials.mcap"
+    before = path.read_bytes()
+    result = run_gaitlab("resume", "run", "seed=1", "budget=8", cwd=outside)
+    assert result.code == 2
+    assert result.stderr.count("\n") == 1 and "cannot resume: at trial 0 the optimiser hillclimb" in result.stderr
+    assert path.read_bytes() == before
+
+
+def test_a_copy_cut_off_by_a_crash_is_discarded_and_the_record_is_intact(tmp_path):
+    run_in_process(tmp_path, "budget=4", "live=false", *SHORT)
+    path = tmp_path / "trials.mcap"
+    partial = tmp_path / ".trials.mcap.partial"
+    partial.write_bytes(path.read_bytes()[:500])  # as left by a crash during an earlier resume's copy
+    before = path.read_bytes()
+    with pytest.raises(RecordError, match="holds 4 readable trials, expected 5"):
+        TrialRecorder.continuing(path, 5, {"count": "1"})
+    assert path.read_bytes() == before and not partial.exists()
+    with TrialRecorder.continuing(path, 3, {"count": "1"}) as recorder:
+        assert recorder.trials_written == 3
+    assert [t.record.index for t in read_record(path).trials] == [0, 1, 2]
+
+
+def test_resume_of_a_folder_without_a_record_is_one_line(outside):
+    (outside / "empty").mkdir()
+    result = run_gaitlab("resume", "empty", cwd=outside)
+    assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and "holds no trials.mcap" in result.stderr
+    shutil.rmtree(outside / "empty")

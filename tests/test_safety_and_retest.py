@@ -1,0 +1,77 @@
+"""Joint limits (refuse or clip), budget_minutes and the incumbent re-test, in-process on the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gaitlab import runner
+from gaitlab.recording import read_record
+from gaitlab.registry import Registry
+from gaitlab.resume import resume
+
+from test_outcomes import FAST, compose_run
+
+REGISTRY = Registry.load()
+
+
+def make(out, *overrides, limits=None):
+    run = runner.Run(runner.plan(compose_run(*FAST, "optimiser=random", *overrides), REGISTRY), out)
+    if limits is not None:
+        run.robot.joint_limits = lambda: limits
+    return run
+
+
+def test_a_table_beyond_the_joint_limits_is_refused_before_the_robot_moves(tmp_path):
+    run = make(tmp_path, "budget=3", "outcomes.invalid.penalty=-9", limits={"left.2": (89.0, 91.0)})
+    ran = []
+    robot_run = run.robot.run_trial
+    run.robot.run_trial = lambda *a: (ran.append(a), robot_run(*a))[1]
+    run.execute()
+    record = read_record(tmp_path / "trials.mcap")
+    assert ran == [] and record.attempts == []  # nothing was sent, and a refusal is not retried
+    assert all(t.record.outcome == "invalid" and t.record.told == -9.0 for t in record.trials)
+    assert "refused: left.2 would go to" in record.trials[0].record.reason
+
+
+def test_clip_mode_plays_the_table_within_the_limits(tmp_path):
+    run = make(tmp_path, "budget=2", "limits=clip", limits={"left.2": (60.0, 120.0)})
+    summary = run.execute()
+    column = summary.results[0].telemetry.joints.index("left.2")
+    angles = np.concatenate([r.telemetry.command_deg[:, column] for r in summary.results])
+    assert angles.min() >= 60.0 and angles.max() <= 120.0
+    assert all(r.record.outcome == "ok" for r in summary.results)
+
+
+def test_budget_minutes_stops_starting_trials_and_still_recommends(tmp_path):
+    run = make(tmp_path, "budget=1000", "budget_minutes=0.02")  # 1.2 s
+    summary = run.execute()
+    record = read_record(tmp_path / "trials.mcap")
+    assert 1 <= len(record.trials) < 1000 and summary.elapsed_s < 5.0
+    assert record.recommendation["stopped"] == "budget_minutes=0.02 reached"
+    assert 0.0 <= run.eta_s() <= 1.2
+
+
+def test_retest_reruns_the_top_policies_untold_and_reports_mean_and_spread(tmp_path):
+    run = make(tmp_path, "budget=6", "retest.top=2", "retest.repeats=3", "retest.every=4")
+    told = []
+    tell = run.optimiser.tell
+    run.optimiser.tell = lambda p, v: (told.append(v), tell(p, v))[1]
+    summary = run.execute()
+    record = read_record(tmp_path / "trials.mcap")
+    assert len(told) == 6  # re-tests are never told
+    assert [r.record.retest["after"] for r in record.retests] == [4] * 6 + [6] * 6
+    assert len({r.record.index for r in record.retests}) == 12  # each re-test its own noise
+    assert [r.source for r in summary.retests][0] == "recommendation" and len(summary.retests) == 2
+    assert all(len(r.values) + r.others == 3 for r in summary.retests)
+    winner = max((r for r in summary.retests if r.values), key=lambda r: r.mean)
+    assert record.recommendation["policy"] == winner.policy
+    assert record.recommendation["retest"][0]["std"] == summary.retests[0].std
+    assert summary.recommendation.basis.startswith("re-tested")
+
+
+def test_retests_survive_a_resume_that_extends_the_run(tmp_path):
+    make(tmp_path, "budget=3", "retest.top=1", "retest.repeats=2").execute()
+    resume(tmp_path, REGISTRY, ["budget=4"])
+    record = read_record(tmp_path / "trials.mcap")
+    assert [t.record.index for t in record.trials] == [0, 1, 2, 3]
+    assert [r.record.retest["after"] for r in record.retests] == [3, 3, 4, 4]

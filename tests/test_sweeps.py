@@ -1,0 +1,44 @@
+"""Sweeps: parallel on local cores (joblib), on a cluster (submitit, tested locally), never for a serial robot."""
+
+from __future__ import annotations
+
+import pytest
+
+from helpers import run_gaitlab
+from gaitlab.recording import read_trials
+
+SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5", "live=false")
+
+
+@pytest.mark.parametrize("launcher", [("hydra/launcher=joblib", "hydra.launcher.n_jobs=2"),
+                                      ("hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5")])
+def test_parallel_launchers_write_one_record_per_job(outside, launcher):
+    result = run_gaitlab("-m", "seed=0,1", "gait=interp3,osc", *launcher, "budget=2", *SHORT,
+                         "hydra.sweep.dir=sweep", cwd=outside)
+    assert result.code == 0, result.stderr
+    records = sorted((outside / "sweep").glob("*/trials.mcap"))
+    assert len(records) == 4 and all(len(read_trials(r)) == 2 for r in records)
+
+
+def test_a_parallel_sweep_has_the_same_trials_as_a_sequential_one(outside):
+    for folder, launcher in (("par", ["hydra/launcher=joblib"]), ("seq", [])):
+        result = run_gaitlab("-m", "seed=0,1", *launcher, "budget=3", *SHORT, f"hydra.sweep.dir={folder}", cwd=outside)
+        assert result.code == 0, result.stderr
+    for job in ("0", "1"):
+        fitness = [[t.record.fitness for t in read_trials(outside / f / job / "trials.mcap")] for f in ("par", "seq")]
+        assert fitness[0] == fitness[1]
+
+
+def test_flat_surface_preset_sweeps_the_report_comparison(outside):
+    result = run_gaitlab("experiment=flat_surface", "--cfg", "hydra", cwd=outside)
+    assert result.code == 0, result.stderr
+    assert "optimiser: hillclimb,genetic,bayes" in result.stdout and "gait: interp3,interp4,osc" in result.stdout
+    assert "seed: range(10)" in result.stdout and "JoblibLauncher" in result.stdout
+
+
+@pytest.mark.parametrize("launcher", ["hydra/launcher=joblib", "hydra/launcher=submitit_local"])
+def test_a_parallel_sweep_over_the_serial_robot_is_refused_before_any_job(outside, launcher):
+    result = run_gaitlab("-m", "seed=0,1", "robot=serial", launcher, "budget=1", "hydra.sweep.dir=sweep", cwd=outside)
+    assert result.code == 2
+    assert result.stderr.count("\n") == 1 and "robot=serial cannot run in parallel (one port, one robot)" in result.stderr
+    assert not (outside / "sweep").exists()
