@@ -27,6 +27,7 @@ import numpy as np
 
 from gaitlab.contracts import JointTable, Protocol
 from gaitlab.plugins.robots.pymunk import PymunkRobot
+from gaitlab.plugins.robots.pymunk.reference import walk_table
 
 CASES = [  # (model, ground, noise)
     ("platform", "flat", False), ("platform", "flat", True),
@@ -68,17 +69,6 @@ JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
 WHEEL_M = 2 * np.pi * 0.053 / 400
 
 
-def walk(sweep: float = 60.0, lift: float = 25.0, tibia: float = 120.0, femur: float = 90.0,
-         direction: float = 1.0) -> JointTable:
-    """One stride a table: joint 1 swings, joint 2 lifts in quadrature (foot up on the return)."""
-    u = np.arange(200) / 200
-    cols = []
-    for offset in (0.0, 0.5):
-        phase = 2 * np.pi * (u - offset)
-        cols += [90 + sweep * np.sin(phase), femur + direction * lift * np.cos(phase), np.full_like(u, tibia)]
-    return JointTable(np.stack(cols, axis=1), JOINTS)
-
-
 def fitness(telemetry) -> float:
     c1, c2 = telemetry.final_counts
     return (c1 + c2) - 0.05 * abs(c1 - c2)
@@ -92,20 +82,20 @@ def realism(n_random: int) -> None:
         robot.connect()
         return robot.run_trial(table, Protocol(), index)
 
-    gaits = {"+-30 deg stride, tibia 90": walk(30.0, tibia=90.0), "+-60 deg stride, tibia 120": walk(),
-             "best hand-made (+-75, tibia 150, femur 80)": walk(75.0, 20.0, 150.0, 80.0),
-             "+-60 reversed": walk(direction=-1.0), "still": JointTable(np.full((200, 6), 90.0), JOINTS)}
+    gaits = {"+-30 deg stride, tibia 90": walk_table(30.0, tibia=90.0), "+-60 deg stride, tibia 120": walk_table(),
+             "best hand-made (+-75, tibia 150, femur 80)": walk_table(75.0, 20.0, 150.0, 80.0),
+             "+-60 reversed": walk_table(direction=-1.0), "still": JointTable(np.full((200, 6), 90.0), JOINTS)}
     print(f"{'gait (flat, noise on, trial 0)':44} {'dist m':>7} {'c1':>6} {'c2':>6} {'fitness':>8}")
     for name, table in gaits.items():
         tel = trial(table)
         print(f"{name:44} {tel.info['distance_m']:7.2f} {tel.final_counts[0]:6d} {tel.final_counts[1]:6d} {fitness(tel):8.0f}")
     for name, settings in (("+-60: legs=left", {"legs": "left"}), ("+-60: grass", {"ground": "grass"}),
                            ("+-60: caster=false", {"caster": False})):
-        tel = trial(walk(), **settings)
+        tel = trial(walk_table(), **settings)
         pitch = tel.signals["pose"].values[:, 2]
         print(f"{name:44} {tel.info['distance_m']:7.2f} {tel.final_counts[0]:6d} {tel.final_counts[1]:6d} "
               f"{fitness(tel):8.0f}  pitch {pitch.min():.0f}..{pitch.max():.0f} deg")
-    for name, table in (("+-60 deg stride", walk()), ("best hand-made", walk(75.0, 20.0, 150.0, 80.0))):
+    for name, table in (("+-60 deg stride", walk_table()), ("best hand-made", walk_table(75.0, 20.0, 150.0, 80.0))):
         for ground in ("flat", "grass"):
             robot = PymunkRobot(PymunkRobot.Config(ground=ground), seed=5)
             robot.connect()
@@ -122,10 +112,10 @@ def realism(n_random: int) -> None:
                       for i in range(n_random)])
         print(f"{n_random} random {name} (d={gait.dimension}): median {np.median(f):.0f} "
               f"p90 {np.percentile(f, 90):.0f} max {f.max():.0f} min {f.min():.0f}")
-    angles = walk(75.0).angles.copy()
+    angles = walk_table(75.0).angles.copy()
     for col in (0, 3):
         angles[100:, col:col + 3] = (5.0, 68.0, 125.0)
-    for name, table in (("walking (+-60)", walk()), ("walk, then press feet back (exploit)", JointTable(angles, JOINTS))):
+    for name, table in (("walking (+-60)", walk_table()), ("walk, then press feet back (exploit)", JointTable(angles, JOINTS))):
         tel = trial(table, noise=False)
         moved = [v[-1, 0] - v[0, 0] for v in (tel.signals["pose.left"].values, tel.signals["pose.right"].values)]
         print(f"wheel spin, {name}: counts x wheel - travel = "

@@ -8,6 +8,7 @@ import pytest
 from gaitlab.contracts import JointTable, Protocol
 from gaitlab.errors import ConfigError, RobotError
 from gaitlab.plugins.robots.pymunk import PymunkRobot, gaitlab_robots
+from gaitlab.plugins.robots.pymunk.reference import walk_table
 
 JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
 PROTOCOL = Protocol()  # 200 steps x 0.025 s x 3 cycles = 15 s
@@ -25,18 +26,6 @@ def sine_table(periods: int = 4, lift_lead_deg: float = 45.0, sweep: float = 30.
 
 STILL = JointTable(np.full((200, 6), 90.0), JOINTS)
 WHEEL_M = 2 * np.pi * 0.053 / 400  # travel per encoder pulse of a 106 mm wheel
-
-
-def walk_table(sweep: float = 60.0, lift: float = 25.0, tibia: float = 120.0, direction: float = 1.0,
-               femur: float = 90.0) -> JointTable:
-    """One stride per table: joint 1 swings, joint 2 lifts in quadrature (foot up while it swings
-    forward, down and pressing while it sweeps back), joint 3 held; the right leg half a cycle later."""
-    u = np.arange(200) / 200
-    columns = []
-    for offset in (0.0, 0.5):
-        phase = 2 * np.pi * (u - offset)
-        columns += [90 + sweep * np.sin(phase), femur + direction * lift * np.cos(phase), np.full_like(u, tibia)]
-    return JointTable(np.stack(columns, axis=1), JOINTS)
 
 
 def fitness(counts) -> float:
