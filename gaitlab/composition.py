@@ -166,7 +166,8 @@ def config_from_yaml(text: str, registry: Registry, overrides: list[str] = ()) -
             if override.key_or_group not in KINDS:
                 _set(cfg, override)
     except (OmegaConfBaseException, ValueError) as exc:
-        raise ConfigError(_one_line(exc)) from None
+        raise ConfigError(f"the record's config does not fit the installed plugins' settings ({_one_line(exc)}); "
+                          f"it was made by another version of gaitlab or of its plugins") from None
     return cfg
 
 

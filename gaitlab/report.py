@@ -95,7 +95,10 @@ class Loaded:
 
 def load(folder: Path, registry: Registry) -> Loaded:
     path = find_record(folder)
-    record, plan = load_run(path, registry)
+    try:
+        record, plan = load_run(path, registry)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     if not record.trials:
         raise ConfigError(f"{path} holds no finished trial; there is nothing to report")
     return Loaded(path, record, plan)
