@@ -3,6 +3,7 @@
     python benchmarks/optimisers.py                  # 20 seeds, 100 trials, gaits interp4 and osc
     python benchmarks/optimisers.py --quick          # 4 seeds, small ceiling run: a smoke test
     python benchmarks/optimisers.py --json out.json  # also keep every run
+    python benchmarks/optimisers.py --report a.json b.json   # merge saved runs, print the tables
 
 Task: the built-in simulator (``robot=pymunk``, default config and noise), fitness ``encoder``,
 the default protocol, ``--budget`` trials per run. Every optimiser sees the same seeds: run seed
@@ -10,7 +11,9 @@ the default protocol, ``--budget`` trials per run. Every optimiser sees the same
 
 Score of a run: the TRUE fitness of its recommended policy, re-measured on the simulator with
 noise off (so a lucky trial does not count). gaitlab's optimisers recommend through
-``recommend()``; the Optuna peers through ``study.best_trial`` (what their users get).
+``recommend()``; the Optuna peers through ``study.best_trial`` (what their users get). GPSampler
+is also scored the way ``bayes`` recommends (the trial with the best posterior mean of its own GP),
+in the row "optuna-gp (posterior mean)".
 
 Ceiling: the best true fitness found by long noise-free CMA-ES runs (``--ceiling-evals`` each,
 restarting), or by any benchmark run if one beat it; each score is also a percentage of it.
@@ -119,6 +122,27 @@ class Peer:
 
     best_observed = recommend
 
+    def posterior_mean_recommend(self) -> np.ndarray | None:
+        """GPSampler only: the trial with the best posterior mean of Optuna's own GP, refitted on
+        every trial with GPSampler's priors -- the equivalent of ``bayes``'s recommendation, which
+        Optuna does not offer its users (they get ``best_trial``)."""
+        if not isinstance(self.study.sampler, __import__("optuna").samplers.GPSampler):
+            return None
+        import torch
+        from optuna._gp import gp, prior
+
+        trials = self.study.get_trials(deepcopy=False)
+        x = np.array([self._vector(t.params) for t in trials])
+        y = np.array([t.value for t in trials])
+        with torch.device("cpu"):
+            model = gp.fit_kernel_params(X=x, Y=(y - y.mean()) / max(y.std(), 1e-10),
+                                         is_categorical=np.zeros(x.shape[1], dtype=bool),
+                                         log_prior=prior.default_log_prior,
+                                         minimum_noise=prior.DEFAULT_MINIMUM_NOISE_VAR,
+                                         deterministic_objective=False)
+            mean, _ = model.posterior(torch.from_numpy(x))
+        return x[int(np.argmax(mean.detach().numpy()))]
+
     def _vector(self, params: dict) -> np.ndarray:
         return np.clip(np.array([params[k] for k in self.dists]), 0.0, 1.0)
 
@@ -137,8 +161,12 @@ def run(job: tuple[str, str, int, int]) -> dict:
         start = time.perf_counter()
         opt.tell(policy, value)
         spent += time.perf_counter() - start
-    return {"optimiser": name, "gait": gait, "seed": seed, "true": task.true_fitness(opt.recommend()),
-            "lucky_true": task.true_fitness(opt.best_observed()), "overhead_s": spent}
+    out = {"optimiser": name, "gait": gait, "seed": seed, "budget": budget, "true": task.true_fitness(opt.recommend()),
+           "lucky_true": task.true_fitness(opt.best_observed()), "overhead_s": spent}
+    alternative = getattr(opt, "posterior_mean_recommend", lambda: None)()
+    if alternative is not None:
+        out["posterior_mean_true"] = task.true_fitness(alternative)
+    return out
 
 
 def ceiling(job: tuple[str, int, int]) -> dict:
@@ -230,10 +258,25 @@ def main() -> None:
     parser.add_argument("--gaits", nargs="+", default=list(GAITS))
     parser.add_argument("--optimisers", nargs="+", default=list(OURS + PEERS))
     parser.add_argument("--ceiling-evals", type=int, default=None, help="noise-free CMA-ES trials per ceiling run")
-    parser.add_argument("--ceiling-runs", type=int, default=2)
+    parser.add_argument("--ceiling-runs", type=int, default=4, help="noise-free CMA-ES ceiling runs per gait (0: none)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--json", default=None, help="write every run and ceiling here")
+    parser.add_argument("--report", nargs="+", default=None, metavar="JSON",
+                        help="run nothing: merge these --json files (a later run of the same optimiser, gait "
+                             "and seed replaces an earlier one; ceilings are pooled) and print the tables")
     args = parser.parse_args()
+    if args.report:
+        merged: dict[tuple, dict] = {}
+        tops: list[dict] = []
+        for path in args.report:
+            with open(path) as saved:
+                data = json.load(saved)
+            merged.update({(r["optimiser"], r["gait"], r["seed"]): r for r in data["runs"]})
+            tops += data["ceilings"]
+        results = list(merged.values())
+        gaits = [g for g in GAITS if any(r["gait"] == g for r in results)]
+        report(results, tops, gaits, f"merged from {', '.join(args.report)}")
+        return
     seeds = range(args.first_seed, args.first_seed + (args.seeds or (4 if args.quick else 20)))
     evals = args.ceiling_evals or (300 if args.quick else 3000)
     slow_first = sorted(args.optimisers, key=lambda n: n != "optuna-gp")
@@ -244,20 +287,39 @@ def main() -> None:
         pending = pool.map_async(ceiling, ceiling_jobs)
         results = list(pool.imap_unordered(run, jobs))
         tops = pending.get()
-    ceilings = {g: max([t["true"] for t in tops if t["gait"] == g] + _true_all(results, g)) for g in args.gaits}
-    names = [n for n in OURS + PEERS if n in args.optimisers]
-    print(f"True fitness of the recommended policy after {args.budget} trials, {len(seeds)} seeds "
-          f"({seeds.start}..{seeds.stop - 1}); best median in bold; ceiling from {args.ceiling_runs} x {evals} "
-          f"noise-free CMA-ES trials. {time.time() - start:.0f} s on {args.workers} workers.\n")
-    print(table(results, ceilings, names, args.gaits))
-    print("\nMedian true fitness of the recommendation versus of the luckiest single trial:\n")
-    print(luck_table(results, names, args.gaits))
-    print("\nMean optimiser time per run (s): " + ", ".join(
-        f"{n} {np.mean([r['overhead_s'] for r in results if r['optimiser'] == n]):.1f}" for n in names))
-    print("\nFor context, the seed report (section 9.1) ranked Bayesian > hill climbing > genetic on the real robot.")
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"args": vars(args), "runs": results, "ceilings": tops}, out, indent=1)
+    report(results, tops, args.gaits, f"{time.time() - start:.0f} s on {args.workers} workers")
+
+
+def report(results: list[dict], tops: list[dict], gaits: list[str], note: str) -> None:
+    """Print the tables of a set of runs and ceiling runs."""
+    ceilings = {g: max([t["true"] for t in tops if t["gait"] == g] + _true_all(results, g)) for g in gaits}
+    results = results + [dict(r, optimiser=f"{r['optimiser']} (posterior mean)", true=r["posterior_mean_true"])
+                         for r in results if "posterior_mean_true" in r]
+    present = {r["optimiser"] for r in results}
+    names = [row for n in OURS + PEERS for row in (n, f"{n} (posterior mean)") if row in present]
+    seeds = sorted({r["seed"] for r in results})
+    budgets = sorted({r.get("budget", 100) for r in results})
+    counts = {g: [t for t in tops if t["gait"] == g] for g in gaits}
+    print(f"True fitness of the recommended policy after {'/'.join(map(str, budgets))} trials, {len(seeds)} seeds "
+          f"({seeds[0]}..{seeds[-1]}); best median in bold; ceiling = best of "
+          + ", ".join(f"{g}: {len(c)} x {max([t['evals'] for t in c] or [0])}" for g, c in counts.items())
+          + f" noise-free CMA-ES trials (or of any run, if higher). {note}.\n")
+    print(table(results, ceilings, names, gaits))
+    print("\nMedian true fitness of the recommendation versus of the luckiest single trial:\n")
+    print(luck_table(results, [n for n in names if "(" not in n], gaits))
+    print("\nMean optimiser time per run (s): " + ", ".join(
+        f"{n} {np.mean([r['overhead_s'] for r in results if r['optimiser'] == n]):.1f}"
+        for n in names if "(" not in n))
+    order = ("bayes", "hillclimb", "genetic")
+    if all(n in present for n in order):
+        medians = {g: [np.median(_true(results, n, g)) for n in order] for g in gaits}
+        print("\nFor context, the seed report (section 9.1) ranked Bayesian > hill climbing > genetic on the real "
+              "robot; here: " + "; ".join(
+                  f"{g}: " + " > ".join(n for _, n in sorted(zip(m, order), reverse=True)) +
+                  f" ({', '.join(f'{v:.0f}' for v in m)})" for g, m in medians.items()))
 
 
 def _true_all(results: list[dict], gait: str) -> list[float]:

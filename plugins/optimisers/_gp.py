@@ -100,6 +100,19 @@ def _matern(d2: np.ndarray, signal: float) -> tuple[np.ndarray, np.ndarray]:
     return k, (5.0 / 3.0) * (1.0 + SQRT5 * r) * e
 
 
+def _matern_only(d2: np.ndarray, signal: float) -> np.ndarray:
+    """Matern 5/2 of squared scaled distances, in place on ``d2`` (for large prediction blocks)."""
+    r = np.sqrt(d2)
+    d2 *= 5.0 / 3.0
+    d2 += 1.0
+    r *= -SQRT5
+    d2 -= r
+    np.exp(r, out=r)
+    d2 *= r
+    d2 *= signal
+    return d2
+
+
 @dataclass
 class Hyper:
     """Kernel hyperparameters in standardised target units."""
@@ -202,7 +215,7 @@ class Posterior:
 
     def predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and variance of the latent f at (m, d) points."""
-        k, _ = _matern(_sqdist(self.emb.features(x) / self._scale, self.z), self.hyper.signal)
+        k = _matern_only(_sqdist(self.emb.features(x) / self._scale, self.z), self.hyper.signal)
         v = solve_triangular(self.chol, k.T, lower=True, check_finite=False)
         return k @ self.alpha, np.maximum(self.hyper.signal - np.sum(v * v, 0), 1e-12)
 

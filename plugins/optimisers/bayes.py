@@ -3,14 +3,22 @@
 A Gaussian process (:mod:`._gp`: Matern 5/2, a length scale per parameter, learned noise,
 standardised targets; circular parameters embedded on a circle) models the fitness. The first
 ``initial`` asks are a scrambled Sobol design; after that each ask maximises expected
-improvement over the unit cube: ``candidates`` quasi-random points plus perturbations of the
-best points are screened, and the best few are polished together by L-BFGS-B on log-EI with
-its analytic gradient.
+improvement over the unit cube: ``candidates`` quasi-random points, ``local`` moves of the best
+policies (several sizes, shaped by the length scales, TuRBO-style) and ``edge`` points with
+coordinates on a bound are screened, and the best ``polish`` of them plus the incumbent are
+polished together by L-BFGS-B on log-EI with its analytic gradient.
 
-Noise: improvement is measured against the best *posterior mean* at an evaluated policy, and
-:meth:`BayesOptimiser.recommend` returns that policy (basis ``"posterior mean"``), not the
-luckiest single observation; :meth:`BayesOptimiser.best_observed` gives the latter so a run can
-record both.
+Priors (:class:`._gp.Prior`): log-normal on the length scales (centred on the cube's width) and
+the signal variance; the noise variance centres on 0.05 of the target variance with a wide
+spread (``log_noise``, ``log_noise_sd``), about what a robot with a 5-12% trial-to-trial
+variation shows once good and bad gaits are both in the data.
+
+Noise: :meth:`BayesOptimiser.recommend` returns the evaluated policy with the best *posterior
+mean* (basis ``"posterior mean"``), not the luckiest single observation;
+:meth:`BayesOptimiser.best_observed` gives the latter so a run can record both. Expected
+improvement is measured against the best observation by default (``incumbent=observed``): on
+the simulator, with 48 tuning seeds, that beat the lower posterior-mean incumbent
+(``incumbent=mean``), which makes EI settle around the incumbent too early.
 
 Cost: hyperparameters are refitted on every tell while there are few observations, then every
 ``refit_every`` tells, on at most ``fit_points`` observations; between refits a tell only
@@ -36,12 +44,21 @@ from . import _gp
 class BayesConfig:
     initial: int = setting(10, low=1, high=10_000, help="quasi-random (Sobol) policies before the model is used")
     candidates: int = setting(1024, low=16, high=1_000_000, help="quasi-random points screened per ask")
-    local: int = setting(256, low=0, high=1_000_000, help="perturbations of the best policies screened per ask")
-    polish: int = setting(5, low=0, high=100, help="best screened points polished by L-BFGS-B")
+    local: int = setting(256, low=0, high=1_000_000, help="moves of the best policies screened per ask")
+    edge: int = setting(256, low=0, high=1_000_000, help="screened points with some coordinates on a bound")
+    elite: int = setting(5, low=1, high=1000, help="best policies (by posterior mean) the local moves start from")
+    scales: list[float] = setting([0.02, 0.05, 0.15], low=1e-4, high=10.0,
+                                  help="sizes of the local moves (unit-cube units, stretched by the length scales)")
+    polish: int = setting(10, low=0, high=100, help="best screened points polished by L-BFGS-B (plus the incumbent)")
     dense: int = setting(20, low=1, high=10_000, help="refit the hyperparameters on every tell up to this many trials")
     refit_every: int = setting(5, low=1, high=10_000, help="then refit every this many tells")
-    fit_points: int = setting(150, low=10, high=100_000, help="at most this many observations in a hyperparameter fit")
+    fit_points: int = setting(100, low=10, high=100_000, help="at most this many observations in a hyperparameter fit")
     restarts: int = setting(1, low=0, high=100, help="random restarts of each hyperparameter fit (plus the warm start)")
+    incumbent: str = setting("observed", choices=("observed", "mean"),
+                             help="what EI improves on: the best observation, or the best posterior mean at a trial")
+    log_noise: float = setting(-3.0, low=-20.0, high=5.0,
+                               help="prior mode of the log noise variance, in standardised target units")
+    log_noise_sd: float = setting(1.5, low=0.01, high=10.0, help="prior sd of the log noise variance")
 
 
 class BayesOptimiser(Optimiser):
@@ -53,7 +70,7 @@ class BayesOptimiser(Optimiser):
     def __init__(self, space, config=None, seed: int = 0):
         super().__init__(space, config, seed)
         self.embedding = _gp.Embedding(space.periods)
-        self.prior = _gp.Prior()
+        self.prior = _gp.Prior(log_noise=self.config.log_noise, log_noise_sd=self.config.log_noise_sd)
         self.hyper: _gp.Hyper | None = None
         self._posterior: _gp.Posterior | None = None
         self._fitted_at = 0
@@ -114,7 +131,7 @@ class BayesOptimiser(Optimiser):
         return self._posterior
 
     def _incumbent(self, post: _gp.Posterior) -> float:
-        return float(post.mean_at_data().max())
+        return float((post.y if self.config.incumbent == "observed" else post.mean_at_data()).max())
 
     # ------------------------------------------------------------------ recommendation
 
@@ -151,24 +168,50 @@ def maximise_ei(post: _gp.Posterior, best: float, rng: np.random.Generator, conf
     d = post.x.shape[1]
     screened = _candidates(post, rng, config, n, d)
     score = log_ei(*post.predict(screened), best)
-    top = screened[np.argsort(-score)[:config.polish]]
+    order = np.argsort(-score)
+    top = screened[order[:config.polish]]
+    if config.polish > 0:   # the incumbent too: EI often peaks just beside the best policy
+        top = np.vstack([top, post.x[[int(np.argmax(post.mean_at_data()))]]])
     if len(top) == 0:
-        return screened[int(np.argmax(score))]
+        return screened[order[0]]
     polished = _polish(post, top, best)
-    final = np.vstack([polished, screened[[int(np.argmax(score))]]])
+    final = np.vstack([polished, screened[[order[0]]]])
     return np.clip(final[int(np.argmax(log_ei(*post.predict(final), best)))], 0.0, 1.0)
 
 
 def _candidates(post: _gp.Posterior, rng: np.random.Generator, config: BayesConfig, n: int,
                 d: int) -> np.ndarray:
-    """Sobol points (fewer as n grows, to bound the cost) plus Gaussian moves of the best points."""
-    count = int(np.clip(2 ** 19 // max(n, 1), 128, config.candidates))
+    """The points screened by one ask, three kinds of them:
+
+    * global: a scrambled Sobol set, fewer points as n grows (bounding the cost in n);
+    * local: Gaussian moves of the ``elite`` best policies by posterior mean, of several sizes,
+      each axis stretched by its length scale relative to their geometric mean (as TuRBO shapes
+      its trust region), changing all coordinates or only a random few (one in d, two in d, half),
+      clipped to the cube, so moves from a policy on a face stay on it;
+    * edge: Sobol points and elite policies with a random share of their coordinates snapped to
+      the nearer bound: gaits often do best at a joint's limit, where a smooth acquisition
+      maximiser starting inside the cube arrives slowly.
+    """
+    count = int(np.clip(2 ** 18 // max(n, 1), 128, config.candidates))
     glob = _sobol(d, count, rng)
     mean = post.mean_at_data()
-    elite = post.x[np.argsort(-mean)[:max(1, min(5, len(mean)))]]
-    picks = elite[rng.integers(len(elite), size=config.local)]
-    steps = rng.standard_normal((config.local, d)) * rng.choice([0.02, 0.05, 0.15], size=(config.local, 1))
-    return np.vstack([glob, np.clip(picks + steps, 0.0, 1.0)])
+    elite = post.x[np.argsort(-mean)[:max(1, min(config.elite, len(mean)))]]
+    parts = [glob]
+    if config.local:
+        m = config.local
+        lengths = post.hyper.lengths
+        shape = lengths / np.exp(np.mean(np.log(lengths)))
+        steps = rng.standard_normal((m, d)) * rng.choice(config.scales, size=(m, 1)) * shape
+        keep = rng.random((m, d)) < rng.choice([1.0 / d, 2.0 / d, 0.5, 1.0], size=(m, 1))
+        keep[np.arange(m), rng.integers(d, size=m)] = True
+        parts.append(np.clip(elite[rng.integers(len(elite), size=m)] + steps * keep, 0.0, 1.0))
+    if config.edge:
+        half = config.edge // 2
+        base = np.vstack([glob[rng.integers(len(glob), size=half)],
+                          elite[rng.integers(len(elite), size=config.edge - half)]])
+        snap = rng.random(base.shape) < rng.choice([1.0 / d, 0.25, 0.5, 1.0], size=(len(base), 1))
+        parts.append(np.where(snap, np.round(base), base))
+    return np.vstack(parts)
 
 
 def _polish(post: _gp.Posterior, starts: np.ndarray, best: float) -> np.ndarray:

@@ -84,9 +84,11 @@ def test_recommend_is_the_best_posterior_mean_not_the_lucky_trial():
     assert means[[np.array_equal(p, lucky) for p, _ in opt.history].index(True)] < 0.2
 
 
-def test_expected_improvement_is_measured_from_the_best_posterior_mean():
+def test_expected_improvement_is_measured_from_the_best_observation_or_posterior_mean():
     opt, _ = lucky_run()
     post = opt.posterior()
+    assert opt._incumbent(post) == pytest.approx(post.y.max())   # the default: the best observation
+    opt.config = dataclasses.replace(opt.config, incumbent="mean")
     assert opt._incumbent(post) == pytest.approx(post.mean_at_data().max())
     assert opt._incumbent(post) < post.y.max()                  # below the lucky observation
 
@@ -216,8 +218,49 @@ def test_screening_shrinks_as_observations_grow():
     config = BayesConfig()
     small = bayes._candidates(post, rng, config, 50, 2)
     large = bayes._candidates(post, rng, config, 2000, 2)
-    assert len(small) == config.candidates + config.local
-    assert len(large) < len(small) / 2
+    fixed = config.local + config.edge
+    assert len(small) == config.candidates + fixed
+    assert len(large) - fixed < config.candidates / 2           # the Sobol screen shrinks
+
+
+def test_screening_includes_bound_points_and_length_scaled_local_moves():
+    from gaitlab.plugins.optimisers import bayes
+
+    rng = np.random.default_rng(0)
+    x = np.full((6, 4), 0.5)
+    x[0] = 0.3                                                   # the best posterior mean, far from the others
+    hyper = _gp.Hyper(np.array([0.05, 0.05, 0.8, 0.8]), 1.0, 1e-3)
+    post = _gp.Posterior(x, np.array([2.0, 0, 0, 0, 0, 0]), hyper, _gp.Embedding((None,) * 4))
+    config = BayesConfig(candidates=128, local=400, edge=400, elite=1)
+    cands = bayes._candidates(post, rng, config, 6, 4)
+    local, edge = cands[128:528], cands[528:]
+    # local moves start at the incumbent and stretch along the long length scales
+    moved = np.abs(local - 0.3)
+    assert np.median(moved[:, 2:][moved[:, 2:] > 0]) > 4 * np.median(moved[:, :2][moved[:, :2] > 0])
+    assert np.any(np.all(moved[:, 1:] == 0, axis=1))            # some change a single coordinate
+    # edge points: coordinates snapped to a bound, from the incumbent and from global points
+    on_bound = np.isin(edge, (0.0, 1.0))
+    assert on_bound.any(axis=1).mean() > 0.8
+    assert np.any(np.all(on_bound, axis=1))                      # whole corners too
+    assert np.any(np.isin(edge, (0.3,)) & ~on_bound)             # the incumbent with a few snapped
+
+
+def test_the_polish_starts_include_the_incumbent(monkeypatch):
+    from gaitlab.plugins.optimisers import bayes
+
+    opt, _ = lucky_run()
+    post = opt.posterior()
+    starts = []
+    real = bayes._polish
+
+    def spy(post, top, best):
+        starts.append(top)
+        return real(post, top, best)
+
+    monkeypatch.setattr(bayes, "_polish", spy)
+    bayes.maximise_ei(post, opt._incumbent(post), np.random.default_rng(0), BayesConfig(polish=3), len(opt.history))
+    assert len(starts[0]) == 4
+    np.testing.assert_array_equal(starts[0][-1], post.x[int(np.argmax(post.mean_at_data()))])
 
 
 def test_an_ask_at_300_observations_is_fast():
