@@ -20,13 +20,14 @@ whether the trial was valid.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import orjson
@@ -220,22 +221,28 @@ class Run:
                                             Score(trial.record.fitness, dict(trial.record.terms))))
         self.resumed = len(done)
 
-    def _execute(self, open_record: Callable[[], TrialRecorder]) -> RunSummary:
+    @contextlib.contextmanager
+    def _session(self, open_record: Callable[[], TrialRecorder]) -> Iterator[TrialRecorder]:
+        """The robot connected and at rest, and the record open; both closed however it ends."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.robot.connect()
         try:
             with open_record() as recorder:
                 self.robot.rest(0.0)
-                try:
-                    self._loop(recorder)
-                except _Stop as stop:
-                    return self._summary(None, stopped=str(stop))
-                except KeyboardInterrupt:
-                    self._record_abandoned(recorder)
-                    raise
-                return self._finish(recorder)
+                yield recorder
         finally:
             self.robot.close()
+
+    def _execute(self, open_record: Callable[[], TrialRecorder]) -> RunSummary:
+        with self._session(open_record) as recorder:
+            try:
+                self._loop(recorder)
+            except _Stop as stop:
+                return self._summary(None, stopped=str(stop))
+            except KeyboardInterrupt:
+                self._record_abandoned(recorder)
+                raise
+            return self._finish(recorder)
 
     def _record_abandoned(self, recorder: TrialRecorder) -> None:
         """Keep the attempt a second Ctrl-C abandoned (``gaitlab resume`` runs its trial again)."""
@@ -255,20 +262,14 @@ class Run:
 
     def play(self, policy: np.ndarray, repeats: int, note: dict[str, str]) -> list[TrialResult]:
         """Run one policy ``repeats`` times (no optimiser), recording each trial."""
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.robot.connect()
-        try:
-            with TrialRecorder(self.record_path, {**self._metadata(), "play": note}) as recorder:
-                self.robot.rest(0.0)
-                for index in range(repeats):
-                    result = self._measure(index, 1, policy)
-                    result.record.action = "play"
-                    recorder.write_trial(result.record, result.telemetry)
-                    self.results.append(result)
-                    self._after(result)
-                return self.results
-        finally:
-            self.robot.close()
+        with self._session(lambda: TrialRecorder(self.record_path, {**self._metadata(), "play": note})) as recorder:
+            for index in range(repeats):
+                result = self._measure(index, 1, policy)
+                result.record.action = "play"
+                recorder.write_trial(result.record, result.telemetry)
+                self.results.append(result)
+                self._after(result)
+            return self.results
 
     # ------------------------------------------------------------------ one trial, attempt by attempt
 
