@@ -5,8 +5,10 @@ trial. :class:`Console` is the operator console of robots that need a person (th
 robot declares ``needs_operator``), read line by line from a stream, so it works the same in a
 terminal, through a pipe and through a pseudo-terminal:
 
-    Enter        the robot is reset and ready: run the next trial (the robot's button too,
-                 with console.button=true)
+    Enter        the robot is reset and ready: run the next trial (a press of the robot's
+                 button too, with console.button=true: a button already down when the prompt
+                 appears counts once it has been released, so a held or stuck button never
+                 starts trials by itself)
     i [REASON]   in the review window after a trial: mark it invalid (its outcome policy applies)
     n TEXT       attach a note to the trial (``battery swapped``); it is stored in the record
     p / r        pause before the next trial / resume
@@ -14,6 +16,8 @@ terminal, through a pipe and through a pseudo-terminal:
 
 End of input is ``q``. Ctrl-C (:func:`interrupts`) once is the same clean quit; twice is
 "rest pose and stop now": the trial in flight is abandoned (recorded as an aborted attempt).
+Further Ctrl-Cs while it stops are ignored, and one that lands while a trial is being written to
+the record waits for that write.
 """
 
 from __future__ import annotations
@@ -87,12 +91,15 @@ class Console(Operator):
     # ------------------------------------------------------------------ before an attempt
 
     def ready(self, run: Run, index: int, attempt: int) -> None:
+        if self.stop_requested:
+            return  # no prompt for an attempt that will not run
         self.say(f"[ready] {self._upcoming(run, index, attempt)}: reset the robot, then press Enter"
                  f"{' or its button' if self.use_button else ''} (p pause, q quit, n NOTE)")
+        button = _Button(self) if self.use_button else None
         while not self.stop_requested:
             line = self._next(POLL_S)
             if line is None:
-                if not self.paused and self.use_button and run.robot.button():
+                if not self.paused and button is not None and button.pressed(run):
                     return
                 continue
             if self._command(line) and not self.paused:
@@ -164,6 +171,44 @@ class Console(Operator):
         return None
 
 
+class _Button:
+    """The robot's ready button during one wait: a press counts once the button has been seen up.
+
+    A button held from the last trial, or stuck down, would otherwise start attempt after attempt
+    with nobody resetting the robot. A button that cannot be read (the link dropped while the
+    robot was being reset) is left alone for this wait: Enter still works, and the attempt
+    reconnects as after any link fault.
+    """
+
+    def __init__(self, console: Console):
+        self.console = console
+        self.seen_up = False
+        self.told_held = False
+        self.broken = False
+
+    def pressed(self, run: Run) -> bool:
+        from gaitlab.errors import RobotError
+
+        if self.broken:
+            return False
+        try:
+            down = run.robot.button()
+        except RobotError as exc:
+            self.broken = True
+            self.console.say(f"[button] cannot read the robot's button ({exc}); press Enter when it is ready")
+            return False
+        if down is None:  # this robot has no button
+            self.broken = True
+            return False
+        if down and self.seen_up:
+            return True
+        if down and not self.told_held:
+            self.told_held = True
+            self.console.say("[button] the robot's button is down: release it, then press it (or press Enter)")
+        self.seen_up = self.seen_up or not down
+        return False
+
+
 def _retest_base() -> int:
     from gaitlab.runner import RETEST_BASE
 
@@ -182,20 +227,50 @@ def operator_for(run_settings: Any, robot_cls: type, stream: TextIO | None = Non
 
 @contextlib.contextmanager
 def interrupts(operator: Operator, out: TextIO | None = None) -> Iterator[None]:
-    """Ctrl-C once: a clean stop after the attempt in flight; twice: KeyboardInterrupt now."""
+    """Ctrl-C once: a clean stop after the attempt in flight; twice: KeyboardInterrupt now.
+
+    The KeyboardInterrupt is raised once: later Ctrl-Cs only say that the run is stopping, so
+    the robot's rest and the record's summary, written on the way out, are not cut short. A
+    second Ctrl-C that lands while the record is being written waits for the write: the run
+    then stops cleanly, since the first Ctrl-C asked for that.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    raised = False
+
+    def say(text: str) -> None:
+        print(f"gaitlab: {text}", file=out or sys.stderr, flush=True)
 
     def on_sigint(signum: int, frame: Any) -> None:
-        if operator.stop_requested:
-            raise KeyboardInterrupt
-        operator.request_stop("Ctrl-C")
-        print("gaitlab: stopping after the trial in flight (Ctrl-C again: rest pose and stop now)",
-              file=out or sys.stderr, flush=True)
+        nonlocal raised
+        if raised:
+            say("already stopping: the robot goes to rest and the record is closed")
+            return
+        if not operator.stop_requested:
+            operator.request_stop("Ctrl-C")
+            say("stopping after the trial in flight (Ctrl-C again: rest pose and stop now)")
+            return
+        if _writing_record(frame):
+            say("writing the record; stopping as soon as it is written")
+            return
+        raised = True
+        raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def _writing_record(frame: Any) -> bool:
+    """Whether the interrupted code is the record's writer (a :class:`TrialRecorder` method, or the
+    mcap code it called): a trial cut off between its messages would be lost from the record."""
+    from gaitlab.recording import TrialRecorder
+
+    while frame is not None:
+        if isinstance(frame.f_locals.get("self"), TrialRecorder):
+            return True
+        frame = frame.f_back
+    return False

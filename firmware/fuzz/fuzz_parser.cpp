@@ -1,6 +1,7 @@
 // libFuzzer harness: arbitrary bytes into the firmware's framer, parser and dispatcher.
 // Besides the sanitizers' checks it asserts the board's promises: every servo stays within
-// its limits, and everything the board sends is a well-formed message.
+// its compiled limits, set_limits never widens past them nor leaves the rest angle outside,
+// and everything the board sends is a well-formed message.
 #include <stdint.h>
 #include <stdlib.h>
 
@@ -51,6 +52,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (int id = 0; id < gaitlab::kServoCount; ++id) {
     int angle = hw.command(id);
     if (angle < config.servo_min[id] || angle > config.servo_max[id]) abort();
+    if (fw.servo_min(id) < config.servo_min[id] || fw.servo_max(id) > config.servo_max[id]) abort();
+    if (fw.rest_angle(id) < fw.servo_min(id) || fw.rest_angle(id) > fw.servo_max(id)) abort();
   }
   check_output(link.out);
   return 0;

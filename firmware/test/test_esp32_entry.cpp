@@ -12,6 +12,6 @@ TEST(Esp32Entry, SetupOpensUsbSerialAndLoopAnswersIdentify) {
   EXPECT_EQ(host::pin_mode(2), OUTPUT);
   Serial.input += "11;4,0,1;";
   loop();
-  EXPECT_EQ(Serial.output, "12,gaitlab-fw,1,10,6000,0;\r\n");  // no IMU answers on the stand-in bus
+  EXPECT_EQ(Serial.output, "12,gaitlab-fw,2,10,6000,0;\r\n");  // no IMU answers on the stand-in bus
   EXPECT_EQ(host::pin_level(2), HIGH);
 }

@@ -188,3 +188,81 @@ TEST(Encoders, ResetZeroesTheCounts) {
   b.send("23;");
   EXPECT_EQ(b.send("9,0;"), "10,0;\r\n");
 }
+
+TEST(Limits, SetLimitsNarrowsWhatSetServoTableRowsAndSetRestAccept) {
+  Bench b;
+  EXPECT_EQ(b.send("29,0,60,120;"), "13,29,0;\r\n");
+  EXPECT_EQ(b.fw.servo_min(0), 60);
+  EXPECT_EQ(b.fw.servo_max(0), 120);
+  EXPECT_EQ(b.send("3,0,50;"), "0,3,angle outside the servo's limits;\r\n");
+  EXPECT_EQ(b.send("3,0,121;"), "0,3,angle outside the servo's limits;\r\n");
+  EXPECT_EQ(b.hw.command(0), 90);
+  EXPECT_FALSE(b.fw.watchdog_armed());  // a refused set_servo drives nothing
+  EXPECT_EQ(b.send("3,0,60;3,0,120;"), "");
+  EXPECT_EQ(b.hw.command(0), 120);
+  EXPECT_EQ(b.send("3,1,170;"), "");  // the other servos keep theirs
+  EXPECT_EQ(b.hw.command(1), 170);
+  EXPECT_EQ(b.send("14,2,0,1;15,0,90,90,130,90;"), "13,14,2;\r\n0,15,angle outside the servo's limits;\r\n");
+  EXPECT_EQ(b.send("15,0,90,90,120,170;"), "13,15,2;\r\n");
+  EXPECT_EQ(b.send("22,0,130;"), "0,22,angle outside the servo's limits;\r\n");
+  EXPECT_EQ(b.send("22,0,100;21;"), "13,22,0;\r\n13,21;\r\n");
+  EXPECT_EQ(b.hw.command(0), 100);
+}
+
+TEST(Limits, RefusalsNameTheReasonAndChangeNothing) {
+  Bench b;
+  EXPECT_EQ(b.send("29,10,0,180;"), "0,29,servo id must be 0-9;\r\n");
+  EXPECT_EQ(b.send("29,-1,0,180;"), "0,29,servo id must be 0-9;\r\n");
+  EXPECT_EQ(b.send("29,0,120,60;"), "0,29,min angle above max angle;\r\n");
+  EXPECT_EQ(b.send("29,0,0,181;"), "0,29,limits outside the board's compiled limits;\r\n");
+  EXPECT_EQ(b.send("29,0,-1,90;"), "0,29,limits outside the board's compiled limits;\r\n");
+  EXPECT_EQ(b.send("29,0,60;"), "0,29,wrong number of arguments;\r\n");
+  // Servo 1 rests at 160 (leg lifted): limits that exclude it need the rest moved first.
+  EXPECT_EQ(b.send("29,1,0,150;"), "0,29,rest angle outside the new limits: set_rest inside them first;\r\n");
+  for (int id = 0; id < kServoCount; ++id) {
+    EXPECT_EQ(b.fw.servo_min(id), 0);
+    EXPECT_EQ(b.fw.servo_max(id), 180);
+  }
+  EXPECT_EQ(b.send("22,1,140;29,1,0,150;"), "13,22,1;\r\n13,29,1;\r\n");
+  EXPECT_EQ(b.send("set_limits,2,45,135;"), "13,29,2;\r\n");  // by name, as typed in a monitor
+}
+
+TEST(Limits, NeverPastTheCompiledLimitsButWidenBackUpToThem) {
+  BoardConfig narrow = default_board_config();
+  for (int id = 0; id < kServoCount; ++id) {
+    narrow.servo_min[id] = 20;
+    narrow.servo_max[id] = 160;
+  }
+  Bench b(narrow);
+  EXPECT_EQ(b.send("29,0,10,150;"), "0,29,limits outside the board's compiled limits;\r\n");
+  EXPECT_EQ(b.send("29,0,30,170;"), "0,29,limits outside the board's compiled limits;\r\n");
+  EXPECT_EQ(b.send("29,0,60,120;29,0,20,160;"), "13,29,0;\r\n13,29,0;\r\n");
+  EXPECT_EQ(b.send("3,0,20;"), "");
+  EXPECT_EQ(b.hw.command(0), 20);
+  EXPECT_EQ(b.send("3,0,19;"), "0,3,angle outside the servo's limits;\r\n");
+}
+
+TEST(Limits, RefusedWhilePlayingAndTheTableIsUploadedAgainAfter) {
+  Bench b;
+  b.send(upload_small_table() + std::to_string(small_table_crc()) + ";");
+  b.send("17,10,25000,4;");
+  EXPECT_EQ(b.send("29,0,70,110;"), "0,29,busy playing: send stop first;\r\n");
+  EXPECT_EQ(b.fw.servo_min(0), 0);
+  EXPECT_EQ(b.send("20;29,0,70,110;"), "13,20;\r\n13,29,0;\r\n");
+  // The loaded table swings servo 0 to 60 and 120: checked against the old limits, so gone.
+  EXPECT_EQ(b.send("17,1,25000,1;"),
+            "0,17,no table loaded: send table_begin/, table_rows and table_end;\r\n");
+  EXPECT_FALSE(b.fw.playing());
+  // A half-uploaded one too: its next rows have no table to go into.
+  EXPECT_EQ(b.send("14,2,0,1;15,0,90,90;29,1,20,170;15,1,90,90;"),
+            "13,14,2;\r\n13,15,1;\r\n13,29,1;\r\n0,15,no table started: send table_begin first;\r\n");
+}
+
+TEST(Limits, StopAndTheWatchdogRestInsideTheNewLimits) {
+  Bench b;
+  EXPECT_EQ(b.send("22,1,150;29,1,100,150;26,100;3,1,120;"), "13,22,1;\r\n13,29,1;\r\n13,26,100;\r\n");
+  EXPECT_EQ(b.hw.command(1), 120);
+  b.run_until(300000);
+  EXPECT_EQ(b.hw.command(1), 150);
+  EXPECT_EQ(lines(b.link.take()).size(), 1u);  // watchdog_fired
+}

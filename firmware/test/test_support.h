@@ -26,12 +26,12 @@ class BufferLink : public Link {
   size_t pos_ = 0;
 };
 
-// A simulated board on a manual clock with one port.
+// A simulated board (the default build's config unless given one) on a manual clock with one port.
 struct Bench {
   SimHardware hw{true};
-  Firmware fw{hw, default_board_config()};
+  Firmware fw;
   BufferLink link;
-  Bench() {
+  explicit Bench(const BoardConfig& config = default_board_config()) : fw(hw, config) {
     hw.set_manual_clock(true);
     fw.attach(link);
     fw.begin();

@@ -1,11 +1,11 @@
-"""Fixtures: the host-built firmware simulator on a real pseudo-terminal."""
+"""Fixtures: the host-built firmware simulator on a real pseudo-terminal, and scripted gaitlab runs."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-from firmware_support import Simulator, simulator_binary
+from firmware_support import Scripted, Simulator, simulator_binary
 
 
 @pytest.fixture(scope="session")
@@ -18,3 +18,21 @@ def sim(sim_binary, tmp_path):
     simulator = Simulator(sim_binary, tmp_path / "ttyGAITLAB").start()
     yield simulator
     simulator.stop()
+
+
+@pytest.fixture
+def board(sim_binary, tmp_path):
+    """The simulator with its buttons worked through a control pipe, its wire log and servo trace."""
+    simulator = Simulator(sim_binary, tmp_path / "ttyGAITLAB", control=tmp_path / "buttons",
+                          wire=tmp_path / "wire.log", trace=tmp_path / "servos.trace").start()
+    yield simulator
+    simulator.stop()
+
+
+@pytest.fixture
+def scripted():
+    """Makes :class:`Scripted` gaitlab processes; a failed test leaves none running."""
+    made: list[Scripted] = []
+    yield lambda *args, **kwargs: made.append(Scripted(*args, **kwargs)) or made[-1]
+    for process in made:
+        process.kill()

@@ -40,7 +40,7 @@ def test_random_garbage_is_answered_and_the_board_still_works(port):
     time.sleep(0.2)
     port.reset_input_buffer()
     assert exchange(port, b"", 0) == b""
-    assert exchange(port, b"11;", 30).startswith(b"12,gaitlab-fw,1,")
+    assert exchange(port, b"11;", 30).startswith(b"12,gaitlab-fw,2,")
 
 
 def test_over_long_tail_is_never_executed(port):

@@ -178,7 +178,8 @@ class FakeBoard:
 @pytest.mark.parametrize("answer, match", [
     (None, "no gaitlab firmware answered on .* within 0.5 s; check that the board is powered and flashed"),
     (b"12,other-fw,1,10,6000,0;\r\n", "runs firmware 'other-fw', not 'gaitlab-fw'; flash the gaitlab firmware"),
-    (b"12,gaitlab-fw,7,10,6000,0;\r\n", "speaks protocol version 7, this gaitlab speaks 1"),
+    (b"12,gaitlab-fw,7,10,6000,0;\r\n", "speaks protocol version 7, this gaitlab speaks 2"),
+    (b"12,gaitlab-fw,1,10,6000,0;\r\n", "speaks protocol version 1, this gaitlab speaks 2; flash the firmware"),
 ])
 def test_wrong_or_no_firmware_is_refused_clearly(answer, match):
     board = FakeBoard(answer)

@@ -1,9 +1,14 @@
 // gaitlab-sim: the portable firmware on a pseudo-terminal with a simulated board.
 //
-//   gaitlab-sim [--link PATH] [--trace FILE] [--no-imu] [--rx-delay-ms MAX]
+//   gaitlab-sim [--link PATH] [--trace FILE] [--no-imu] [--rx-delay-ms MAX] [--control FIFO] [--wire FILE]
 //
 // --rx-delay-ms holds each chunk the host writes for a random 0..MAX ms (in order) before the
 // board sees it: the latency jitter of a Bluetooth SPP link, for timing benchmarks.
+// --control makes FIFO a named pipe through which a test (or a person with echo) works the
+// simulated board's buttons, one command a line: `press N` holds button N (0-1) down, `release N`
+// lets it go. --wire logs every message the board receives (`>`) and sends (`<`), and every
+// control command (`*`), one a line after the CLOCK_MONOTONIC time in seconds (the clock of
+// Python's time.monotonic() on Linux): `12.345678 > 21;`; a restarted simulator appends to FILE.
 // Prints `pty /dev/pts/N` once ready; --link also makes PATH a symlink to that terminal, so a
 // restarted simulator is found at the same path. The host opens it with pyserial like a
 // USB or Bluetooth port (the baud rate is accepted and ignored).
@@ -14,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <termios.h>
 #include <time.h>
 #include <unistd.h>
@@ -30,12 +36,114 @@ namespace {
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
+double monotonic_s() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + ts.tv_nsec * 1e-9;
+}
+
+// --wire: the messages on the link as the board sees them, cut at each unescaped ';'.
+class WireLog {
+ public:
+  explicit WireLog(FILE* file) : file_(file) {}
+  void host_byte(unsigned char byte) { add(&host_, &host_escaped_, byte, '>'); }
+  void board_bytes(const char* data, size_t size) {
+    for (size_t i = 0; i < size; ++i) add(&board_, &board_escaped_, static_cast<unsigned char>(data[i]), '<');
+  }
+  void event(const std::string& text) { line('*', text); }
+
+ private:
+  void add(std::string* pending, bool* escaped, unsigned char byte, char direction) {
+    if (!*escaped && pending->empty() && (byte == '\r' || byte == '\n')) return;  // the board's line ends
+    if (byte >= 0x20 && byte < 0x7f) {
+      pending->push_back(static_cast<char>(byte));
+    } else {
+      char hex[8];
+      snprintf(hex, sizeof hex, "\\x%02x", byte);
+      pending->append(hex);
+    }
+    bool end = !*escaped && byte == ';';
+    *escaped = !*escaped && byte == '/';
+    if (end || pending->size() > 4096) {
+      line(direction, *pending);
+      pending->clear();
+    }
+  }
+  void line(char direction, const std::string& text) {
+    fprintf(file_, "%.6f %c %s\n", monotonic_s(), direction, text.c_str());
+    fflush(file_);
+  }
+
+  FILE* file_;
+  std::string host_, board_;
+  bool host_escaped_ = false, board_escaped_ = false;
+};
+
+// --control: a named pipe of `press N` / `release N` lines working the simulated buttons.
+class Control {
+ public:
+  Control(gaitlab::SimHardware& hw, WireLog* wire) : hw_(hw), wire_(wire) {}
+  bool open(const std::string& path) {
+    path_ = path;
+    unlink(path.c_str());
+    if (mkfifo(path.c_str(), 0600) != 0) return false;
+    read_fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK);
+    // Our own writer keeps the pipe open between the test's writes: no end of file, no POLLHUP.
+    write_fd_ = ::open(path.c_str(), O_WRONLY | O_NONBLOCK);
+    return read_fd_ >= 0 && write_fd_ >= 0;
+  }
+  int fd() const { return read_fd_; }
+  void poll() {
+    if (read_fd_ < 0) return;
+    char chunk[256];
+    ssize_t n;
+    while ((n = ::read(read_fd_, chunk, sizeof chunk)) > 0) {
+      for (ssize_t i = 0; i < n; ++i) {
+        if (chunk[i] != '\n') {
+          if (pending_.size() < 256) pending_.push_back(chunk[i]);
+          continue;
+        }
+        execute(pending_);
+        pending_.clear();
+      }
+    }
+  }
+  void close() {
+    if (read_fd_ >= 0) ::close(read_fd_);
+    if (write_fd_ >= 0) ::close(write_fd_);
+    if (!path_.empty()) unlink(path_.c_str());
+  }
+
+ private:
+  void execute(std::string text) {
+    while (!text.empty() && (text.back() == '\r' || text.back() == ' ')) text.pop_back();
+    if (text.empty()) return;
+    char verb[16] = {};
+    int id = -1;
+    char extra = 0;
+    bool parsed = sscanf(text.c_str(), "%15s %d %c", verb, &id, &extra) == 2;
+    bool press = strcmp(verb, "press") == 0, release = strcmp(verb, "release") == 0;
+    if (!parsed || !(press || release) || id < 0 || id >= gaitlab::kButtonCount) {
+      fprintf(stderr, "gaitlab-sim: control: %s: expected `press N` or `release N` with N 0-%d\n", text.c_str(),
+              gaitlab::kButtonCount - 1);
+      return;
+    }
+    hw_.press(id, press);
+    if (wire_) wire_->event(text);
+  }
+
+  gaitlab::SimHardware& hw_;
+  WireLog* wire_;
+  std::string path_, pending_;
+  int read_fd_ = -1, write_fd_ = -1;
+};
+
 // The master side of the pty. Reads never block; a write that cannot go out within 50 ms is
 // dropped, as a UART drops bytes nobody reads.
 class PtyLink : public gaitlab::Link {
  public:
-  PtyLink(int fd, gaitlab::Hardware& clock, uint32_t max_delay_us)
-      : fd_(fd), clock_(clock), max_delay_us_(max_delay_us) {}
+  PtyLink(int fd, gaitlab::Hardware& clock, uint32_t max_delay_us, WireLog* wire)
+      : fd_(fd), clock_(clock), max_delay_us_(max_delay_us), wire_(wire) {}
   int read() override {
     unsigned char chunk[512];
     ssize_t n = ::read(fd_, chunk, sizeof chunk);
@@ -49,9 +157,11 @@ class PtyLink : public gaitlab::Link {
     if (pending_.empty() || static_cast<int32_t>(now - pending_.front().due) < 0) return -1;
     int byte = pending_.front().byte;
     pending_.pop_front();
+    if (wire_) wire_->host_byte(static_cast<unsigned char>(byte));
     return byte;
   }
   void write(const char* data, size_t size) override {
+    if (wire_) wire_->board_bytes(data, size);
     // Bounded in total (a pty can report POLLOUT and still refuse the write), so a host that
     // stops reading costs the loop at most 50 ms per message and never wedges it.
     uint32_t start = clock_.micros();
@@ -76,6 +186,7 @@ class PtyLink : public gaitlab::Link {
   int fd_;
   gaitlab::Hardware& clock_;
   uint32_t max_delay_us_;
+  WireLog* wire_;
   uint32_t last_due_ = 0;
   std::deque<Byte> pending_;
   std::minstd_rand rng_{12345};
@@ -104,7 +215,7 @@ bool publish_link(const std::string& link, const std::string& target) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string link, trace;
+  std::string link, trace, control, wire;
   bool imu = true;
   uint32_t rx_delay_us = 0;
   for (int i = 1; i < argc; ++i) {
@@ -113,8 +224,11 @@ int main(int argc, char** argv) {
     else if (arg == "--trace" && i + 1 < argc) trace = argv[++i];
     else if (arg == "--no-imu") imu = false;
     else if (arg == "--rx-delay-ms" && i + 1 < argc) rx_delay_us = static_cast<uint32_t>(atof(argv[++i]) * 1000);
+    else if (arg == "--control" && i + 1 < argc) control = argv[++i];
+    else if (arg == "--wire" && i + 1 < argc) wire = argv[++i];
     else {
-      fprintf(stderr, "usage: gaitlab-sim [--link PATH] [--trace FILE] [--no-imu] [--rx-delay-ms MAX]\n");
+      fprintf(stderr, "usage: gaitlab-sim [--link PATH] [--trace FILE] [--no-imu] [--rx-delay-ms MAX] "
+              "[--control FIFO] [--wire FILE]\n");
       return 2;
     }
   }
@@ -133,23 +247,38 @@ int main(int argc, char** argv) {
     return 1;
   }
   FILE* trace_file = trace.empty() ? nullptr : fopen(trace.c_str(), "w");
+  FILE* wire_file = wire.empty() ? nullptr : fopen(wire.c_str(), "a");  // a restarted simulator appends
+  if ((!trace.empty() && !trace_file) || (!wire.empty() && !wire_file)) {
+    perror("gaitlab-sim: cannot open the --trace or --wire file");
+    return 1;
+  }
+  WireLog wire_log(wire_file);
+  WireLog* wire_ptr = wire_file ? &wire_log : nullptr;
   gaitlab::SimHardware hw(imu);
   hw.trace_to(trace_file);
+  Control buttons(hw, wire_ptr);
+  if (!control.empty() && !buttons.open(control)) {
+    fprintf(stderr, "gaitlab-sim: cannot make the control pipe %s: %s\n", control.c_str(), strerror(errno));
+    return 1;
+  }
   gaitlab::Firmware firmware(hw, gaitlab::default_board_config());
-  PtyLink port(master, hw, rx_delay_us);
+  PtyLink port(master, hw, rx_delay_us, wire_ptr);
   firmware.attach(port);
   firmware.begin();
   printf("pty %s\n", slave.c_str());
   fflush(stdout);
   const timespec wait = {0, 200000};  // 0.2 ms: the loop's timing resolution
   while (!g_stop) {
-    pollfd p = {master, POLLIN, 0};
-    ppoll(&p, 1, &wait, nullptr);
+    pollfd p[2] = {{master, POLLIN, 0}, {buttons.fd(), POLLIN, 0}};  // a negative fd is skipped
+    ppoll(p, 2, &wait, nullptr);
+    buttons.poll();
     hw.step_plant();
     firmware.poll();
     if (trace_file) fflush(trace_file);
   }
+  buttons.close();
   if (trace_file) fclose(trace_file);
+  if (wire_file) fclose(wire_file);
   if (!link.empty()) unlink(link.c_str());
   close(slave_fd);
   close(master);

@@ -3,7 +3,9 @@
 The board runs the gaitlab firmware (``firmware/`` in the source tree; protocol in
 :mod:`gaitlab.plugins.robots.serial.protocol`). At connect the host opens the port (a path or
 a pyserial URL), checks ``identify`` (firmware name and protocol version) and sets the board's
-watchdog and rest pose. Each trial then runs in one of two modes:
+watchdog, the joint limits it enforces (``robot.servo_min_deg``/``servo_max_deg`` of each mapped
+servo, inside the firmware's compiled limits) and its rest pose. Each trial then runs in one of
+two modes:
 
 - ``mode=play`` (default): the joint table is uploaded in chunks (CRC-checked) and the board
   plays it ``protocol.cycles`` times on its own timer, so the gait's timing does not depend on

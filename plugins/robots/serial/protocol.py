@@ -15,7 +15,7 @@ from enum import IntEnum
 import numpy as np
 
 FIRMWARE_NAME = "gaitlab-fw"
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2  # 2: set_limits
 MAX_MESSAGE = 250
 SERVO_COUNT = 10
 MAX_TABLE_STEPS = 1000
@@ -74,6 +74,9 @@ COMMANDS: tuple[CommandSpec, ...] = (
     CommandSpec(27, "ping", "", "HOST", "feeds the watchdog while a table plays; no reply"),
     CommandSpec(28, "watchdog_fired", "i", "BOARD",
                 "the host was silent this many ms while servos were driven; now at rest"),
+    CommandSpec(29, "set_limits", "iii", "HOST",
+                "servo id, min and max angle inside the board's compiled limits and around its rest angle; "
+                "answered with ack"),
 )
 
 Cmd = IntEnum("Cmd", {c.name: c.id for c in COMMANDS})

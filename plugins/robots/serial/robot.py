@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 
 from gaitlab.contracts import JointTable, Motion, Protocol, Robot, Signal, Telemetry
-from gaitlab.errors import ConfigError, LinkFaultError, RobotError
+from gaitlab.errors import ConfigError, GaitlabError, LinkFaultError, RobotError
 from gaitlab.plugins.robots.serial.link import BoardRefused, Link, LinkFault, garbled, identify
-from gaitlab.plugins.robots.serial.protocol import (MAX_TABLE_CELLS, MAX_TABLE_STEPS, Cmd, encode, table_chunks,
-                                                    table_crc)
+from gaitlab.plugins.robots.serial.protocol import (MAX_TABLE_CELLS, MAX_TABLE_STEPS, SERVO_COUNT, Cmd, encode,
+                                                    table_chunks, table_crc)
 from gaitlab.settings import setting
 
 JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
@@ -42,8 +42,12 @@ class SerialConfig:
                                help="the board goes to rest when the host is silent this long while servos are driven")
     servo_map: dict[str, int] = setting({j: i for i, j in enumerate(JOINTS)},
                                         help="joint name -> servo id (0-9) on the board")
-    servo_min_deg: list[int] = setting([0] * 10, low=0, high=180, help="lowest angle per servo id 0-9 (host check)")
-    servo_max_deg: list[int] = setting([180] * 10, low=0, high=180, help="highest angle per servo id 0-9 (host check)")
+    servo_min_deg: list[int] = setting([0] * 10, low=0, high=180,
+                                       help="lowest angle per servo id 0-9: checked on the host and, for mapped "
+                                            "servos, enforced by the board (inside its compiled limits)")
+    servo_max_deg: list[int] = setting([180] * 10, low=0, high=180,
+                                       help="highest angle per servo id 0-9: checked on the host and, for mapped "
+                                            "servos, enforced by the board (inside its compiled limits)")
     rest_pose_deg: dict[str, int] = setting({"left.1": 90, "left.2": 160, "left.3": 90,
                                              "right.1": 90, "right.2": 20, "right.3": 90},
                                             help="joint name -> servo angle of the rest pose (legs lifted)")
@@ -96,10 +100,10 @@ class SerialRobot(Robot):
 
     def close(self) -> None:
         if self.link is not None:
-            try:
-                self.link.command(Cmd.rest)
+            try:  # stop, not rest: a board still playing (a second Ctrl-C) refuses rest but always takes stop
+                self.link.command(Cmd.stop)
             except RobotError:
-                pass
+                pass  # the link is already gone: the board's watchdog puts it at rest
             self.link.close()
             self.link = None
         super().close()
@@ -121,7 +125,8 @@ class SerialRobot(Robot):
                       coxa_speed_deg_s=cfg.coxa_speed_deg_s, mirrored=(False, cfg.mirror_right))
 
     def joint_limits(self) -> dict[str, tuple[float, float]]:
-        """Each mapped joint's servo limits (robot.servo_min_deg/servo_max_deg), checked before sending."""
+        """Each mapped joint's servo limits (robot.servo_min_deg/servo_max_deg): checked before sending,
+        and pushed to the board at connect (set_limits), which refuses any angle outside them too."""
         cfg = self.config
         return {joint: (float(cfg.servo_min_deg[servo]), float(cfg.servo_max_deg[servo]))
                 for joint, servo in cfg.servo_map.items()}
@@ -151,8 +156,51 @@ class SerialRobot(Robot):
         link = self._link()
         link.request(Cmd.stop)  # after a reconnect the board may still be playing the interrupted trial
         link.request(Cmd.set_watchdog, self.config.watchdog_ms)
+        # The board enforces the limits too, so an angle this host never checked (a stray command
+        # on the port, a bug here) cannot pass them either.
+        for joint, servo in self.config.servo_map.items():
+            self._set_limits(link, joint, servo)
         for joint, angle in self.config.rest_pose_deg.items():
             link.request(Cmd.set_rest, self.config.servo_map[joint], int(angle))
+
+    def _set_limits(self, link: Link, joint: str, servo: int) -> None:
+        """Push one servo's limits. The board refuses limits that leave out its rest angle (the
+        firmware's, or an earlier run's), so then this config's rest goes first and they again."""
+        cfg = self.config
+        low, high = cfg.servo_min_deg[servo], cfg.servo_max_deg[servo]
+        try:
+            link.request(Cmd.set_limits, servo, low, high)
+            return
+        except BoardRefused as refusal:
+            if garbled(refusal):
+                raise
+            if not refusal.reason.startswith("rest angle") or joint not in cfg.rest_pose_deg:
+                raise self._limits_error(joint, servo, refusal) from None
+        rest = int(cfg.rest_pose_deg[joint])
+        try:
+            link.request(Cmd.set_rest, servo, rest)
+        except BoardRefused as refusal:
+            if garbled(refusal):
+                raise
+            raise RobotError(f"the board at {cfg.port} keeps limits and a rest angle for {joint} (servo {servo}) from "
+                             f"an earlier run that leave out both robot.rest_pose_deg.{joint}={rest} and "
+                             f"robot.servo_min_deg/servo_max_deg [{low}, {high}]; power-cycle the board to restore "
+                             f"its compiled limits") from None
+        link.request(Cmd.set_limits, servo, low, high)
+
+    def _limits_error(self, joint: str, servo: int, refusal: BoardRefused) -> GaitlabError:
+        cfg = self.config
+        low, high = cfg.servo_min_deg[servo], cfg.servo_max_deg[servo]
+        what = (f"robot.servo_min_deg/servo_max_deg: the board at {cfg.port} refused [{low}, {high}] for {joint} "
+                f"(servo {servo})")
+        if refusal.reason.startswith("limits outside the board's compiled limits"):
+            return ConfigError(f"{what}: they go past the limits compiled into its firmware; narrow "
+                               f"robot.servo_min_deg[{servo}]/servo_max_deg[{servo}] to the board's range, or widen "
+                               f"that in firmware/lib/gaitlab_core/src/board_config.cpp and reflash")
+        if refusal.reason.startswith("rest angle"):
+            return ConfigError(f"{what}: its rest angle lies outside them; give {joint} a rest angle inside "
+                               f"[{low}, {high}] in robot.rest_pose_deg")
+        return RobotError(f"{what}: {refusal.reason}")
 
     def _check_config(self) -> None:
         cfg = self.config
@@ -163,6 +211,15 @@ class SerialRobot(Robot):
         ids = list(cfg.servo_map.values())
         if len(set(ids)) != len(ids) or not all(0 <= i < 10 for i in ids):
             raise ConfigError(f"robot.servo_map={dict(cfg.servo_map)} must give each joint its own servo id 0-9")
+        for key in ("servo_min_deg", "servo_max_deg"):
+            if len(getattr(cfg, key)) != SERVO_COUNT:
+                raise ConfigError(f"robot.{key} has {len(getattr(cfg, key))} entries; give one per servo id 0-9 "
+                                  f"({SERVO_COUNT})")
+        for joint, servo in cfg.servo_map.items():
+            low, high = cfg.servo_min_deg[servo], cfg.servo_max_deg[servo]
+            if low > high:
+                raise ConfigError(f"robot.servo_min_deg[{servo}]={low} is above robot.servo_max_deg[{servo}]={high} "
+                                  f"({joint}); make the lowest angle at most the highest")
         for joint, angle in cfg.rest_pose_deg.items():
             self._check_angle(joint, angle, "robot.rest_pose_deg")
 

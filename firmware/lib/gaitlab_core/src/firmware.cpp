@@ -4,7 +4,7 @@
 
 namespace gaitlab {
 
-Firmware::Firmware(Hardware& hw, const BoardConfig& config) : hw_(hw), config_(config) {}
+Firmware::Firmware(Hardware& hw, const BoardConfig& config) : hw_(hw), compiled_(config), config_(config) {}
 
 void Firmware::attach(Link& link) {
   if (port_count_ == kMaxLinks) return;
@@ -193,6 +193,10 @@ void Firmware::dispatch_table(Port& port, int32_t command, const Args& a) {
       problem = start_play(port, a);
       if (!problem) return;
       break;
+    case cmd_set_limits:  // here for the busy check: narrowing mid-play would strand table cells
+      problem = set_limits(a.value[0], a.value[1], a.value[2]);
+      if (!problem) return ack(out, command, a.value[0]);
+      break;
     default:
       problem = "unknown command";
   }
@@ -216,6 +220,26 @@ const char* Firmware::set_servo(int32_t id, int32_t angle) {
   if (angle < config_.servo_min[id] || angle > config_.servo_max[id]) return "angle outside the servo's limits";
   servo_[id] = angle;
   hw_.write_servo(id, angle);
+  return nullptr;
+}
+
+// Narrows (or widens back, up to the compiled limits) what set_servo, table_rows and set_rest
+// accept for one servo. Refused rather than adjusted when the rest angle falls outside: the
+// board never changes its rest pose behind the host's back, and a rest the servo may not
+// reach would leave that leg where it is on stop or watchdog.
+const char* Firmware::set_limits(int32_t id, int32_t low, int32_t high) {
+  if (id < 0 || id >= kServoCount) return "servo id must be 0-9";
+  if (low > high) return "min angle above max angle";
+  if (low < compiled_.servo_min[id] || high > compiled_.servo_max[id]) {
+    return "limits outside the board's compiled limits";
+  }
+  if (config_.rest_pose[id] < low || config_.rest_pose[id] > high) {
+    return "rest angle outside the new limits: set_rest inside them first";
+  }
+  config_.servo_min[id] = static_cast<uint8_t>(low);
+  config_.servo_max[id] = static_cast<uint8_t>(high);
+  // A loaded table was checked against the old limits; the host uploads one per trial anyway.
+  table_.clear();
   return nullptr;
 }
 

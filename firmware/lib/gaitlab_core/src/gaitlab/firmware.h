@@ -16,6 +16,12 @@ class GaitTable {
   const char* begin(int32_t steps, const int32_t* servo_ids, size_t columns);
   const char* rows(int32_t first, const int32_t* angles, size_t count, const BoardConfig& cfg);
   const char* end(int32_t crc);
+  // Forget the table, loaded or half uploaded (its angles were checked against old limits).
+  void clear() {
+    ready_ = false;
+    steps_ = next_ = 0;
+    columns_ = 0;
+  }
   bool ready() const { return ready_; }
   int32_t steps() const { return steps_; }
   int32_t next_step() const { return next_; }
@@ -91,6 +97,9 @@ class Firmware {
   bool playing() const { return player_.playing(); }
   bool watchdog_armed() const { return watchdog_.armed(); }
   int servo_angle(int id) const { return servo_[id]; }
+  int servo_min(int id) const { return config_.servo_min[id]; }
+  int servo_max(int id) const { return config_.servo_max[id]; }
+  int rest_angle(int id) const { return config_.rest_pose[id]; }
 
  private:
   struct Port {
@@ -112,6 +121,7 @@ class Firmware {
   void ack(Sink& sink, int32_t command);
   void ack(Sink& sink, int32_t command, int32_t value);
   const char* set_servo(int32_t id, int32_t angle);
+  const char* set_limits(int32_t id, int32_t low, int32_t high);
   const char* start_play(Port& port, const Args& a);
   void play_step(int32_t step, uint32_t now);
   void finish_play(uint32_t now);
@@ -119,7 +129,8 @@ class Firmware {
   int32_t encoder(int id);
 
   Hardware& hw_;
-  BoardConfig config_;
+  const BoardConfig compiled_;  // the build's limits: set_limits narrows inside them, never past
+  BoardConfig config_;          // what is enforced now: limits as set_limits left them, rest pose
   Port ports_[kMaxLinks];
   size_t port_count_ = 0;
   Sink* player_sink_ = nullptr;

@@ -33,8 +33,9 @@ class Link : public Sink {
   virtual int read() = 0;  // next byte, or -1 when none is waiting (never blocks)
 };
 
-// Per-board settings: the servo limits the board enforces whatever the host sends, and the
-// rest pose (legs lifted, seed report section 7.3).
+// Per-board settings: the servo limits the board enforces whatever the host sends (the host
+// may narrow them at runtime with set_limits, never widen them past these), and the rest pose
+// (legs lifted, seed report section 7.3).
 struct BoardConfig {
   uint8_t servo_min[kServoCount];
   uint8_t servo_max[kServoCount];
@@ -43,7 +44,7 @@ struct BoardConfig {
 
 // Limits 0-180 (the servos' range, seed report section 7.1) and the legs lifted: servos 0-2
 // are left.1-3, 3-5 right.1-3, mounted mirror-image; 6-9 are spare mounts. Narrow the limits
-// here for a build whose legs cannot reach the full range.
+// in board_config.cpp for a build whose legs cannot reach the full range.
 BoardConfig default_board_config();
 
 }  // namespace gaitlab

@@ -18,7 +18,7 @@
 namespace gaitlab {
 
 static const char kFirmwareName[] = "gaitlab-fw";
-static const int32_t kProtocolVersion = 1;
+static const int32_t kProtocolVersion = 2;  // 2: set_limits
 
 static const size_t kMaxMessage = 250;      // bytes between separators, escapes included
 static const size_t kMaxFields = 128;       // fields in one message
@@ -64,7 +64,8 @@ static const int32_t kMaxStepPeriodUs = 10000000;
   X(25, imu_return, "iiiiii", BOARD, "accel x y z in mg, gyro x y z in 0.1 deg/s") \
   X(26, set_watchdog, "i", HOST, "host-silence timeout in ms (100-60000); answered with ack") \
   X(27, ping, "", HOST, "feeds the watchdog while a table plays; no reply") \
-  X(28, watchdog_fired, "i", BOARD, "the host was silent this many ms while servos were driven; now at rest")
+  X(28, watchdog_fired, "i", BOARD, "the host was silent this many ms while servos were driven; now at rest") \
+  X(29, set_limits, "iii", HOST, "servo id, min and max angle inside the board's compiled limits and around its rest angle; answered with ack")
 
 enum Command : int32_t {
 #define GAITLAB_ENUM(id, name, args, dir, help) cmd_##name = id,

@@ -1,0 +1,160 @@
+"""Ctrl-C through real signals: ``gaitlab robot=serial`` with the operator console against the
+host-built firmware on a pseudo-terminal, SIGINT sent to its process group as a terminal does.
+
+Once: the trial in flight finishes and is recorded, the run stops (exit 130) and ``gaitlab
+resume`` runs the rest. Twice: the trial in flight is abandoned, the board is told to rest at
+once, the record is finished and readable by the mcap reader, and ``gaitlab resume`` runs the
+abandoned trial again. The simulator's wire log shows what the board was told, and when; its
+servo trace shows what the servos did.
+"""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from gaitlab.plugins.robots.serial.protocol import Cmd
+from gaitlab.plugins.robots.serial.robot import SerialConfig
+from gaitlab.recording import read_record
+
+# Trials of 2 s (50 steps x 40 ms), so a Ctrl-C sent when one starts lands inside it even on a
+# loaded machine; no review window, so the operator only answers [ready].
+SLOW = ["optimiser=random", "protocol.steps=50", "protocol.cycles=1", "protocol.rest_s=0",
+        "protocol.step_period_s=0.04", "console.review_s=0", "robot.backoff_s=0.1"]
+FIRST = "gaitlab: stopping after the trial in flight (Ctrl-C again: rest pose and stop now)"
+REST_POSE = {SerialConfig().servo_map[joint]: angle for joint, angle in SerialConfig().rest_pose_deg.items()}
+MASK = 0xFFFFFFFF
+
+
+def trial_started(board, after: int):  # type: ignore[no-untyped-def]
+    """The first message of a trial's motion on the wire: play (play mode) or set_servo (stream)."""
+    return board.wait_wire(lambda w: w.way == ">" and w.command in (Cmd.play, Cmd.set_servo), after=after)
+
+
+def servo_writes(board, start: float, end: float) -> list[tuple[int, int]]:
+    """(servo, degrees) of every servo write between two time.monotonic() times, from the trace
+    (whose clock is the same monotonic clock in microseconds, kept to 32 bits)."""
+    def since(us: int, t: float) -> int:
+        return ((us - (int(t * 1e6) & MASK) + 2**31) & MASK) - 2**31
+
+    writes = []
+    for line in board.trace.read_text().splitlines():
+        us, servo, degrees = (int(v) for v in line.split())
+        if since(us, start) > 0 and since(us, end) < 0:
+            writes.append((servo, degrees))
+    return writes
+
+
+def official(path) -> dict[str, list[bytes]]:  # type: ignore[no-untyped-def]
+    """The record through the mcap reader alone: messages by topic; it must have its summary."""
+    with path.open("rb") as handle:
+        reader = make_reader(handle)
+        assert reader.get_summary() is not None  # finished: summary and footer written
+        topics: dict[str, list[bytes]] = {}
+        for _schema, channel, message in reader.iter_messages():
+            topics.setdefault(channel.topic, []).append(message.data)
+    return topics
+
+
+def resume_to_the_end(scripted, run, tmp_path, announced: str) -> None:  # type: ignore[no-untyped-def]
+    again = scripted(["resume", str(run)], tmp_path, use_pty=False)  # the operator's input is a pipe
+    assert announced in again.expect("[ready]")
+    again.send("")
+    assert again.finish(timeout=60) == 0, again.drain_errors()
+
+
+def test_one_ctrl_c_finishes_the_trial_in_flight_and_resume_runs_the_rest(board, tmp_path, scripted):
+    run = tmp_path / "run"
+    op = scripted(["robot=serial", f"robot.port={board.link}", "budget=3", *SLOW, f"hydra.run.dir={run}"],
+                  tmp_path, use_pty=True)
+    assert "trial 1/3" in op.expect("[ready]")
+    op.send("")
+    assert "trial 2/3" in op.expect("[ready]")
+    mark = len(board.wire_log()) - 1
+    op.send("")
+    started = trial_started(board, mark)
+    interrupted = time.monotonic()
+    op.interrupt()
+    assert op.expect_error("gaitlab: stopping") == FIRST
+    assert op.finish(timeout=30) == 130
+    errors = op.drain_errors()
+    assert errors[-1] == (f"gaitlab: stopped by Ctrl-C after 2 trials; every finished trial is in {run}/trials.mcap; "
+                          f"`gaitlab resume {run}` continues")
+    assert not [line for line in errors if "Traceback" in line]
+    assert not [line for line in op.drain_output() if "trial 3/3" in line]  # the next trial was never offered
+    done = board.wait_wire(lambda w: w.way == "<" and w.command == Cmd.play_done, after=started.n)
+    assert done.t > interrupted                      # the trial in flight played to its end
+
+    cut = read_record(run / "trials.mcap")
+    assert [t.record.index for t in cut.trials] == [0, 1] and not cut.attempts
+    assert cut.complete and cut.recommendation is None
+    assert cut.trials[1].record.info["steps_played"] == 50
+    assert len(official(run / "trials.mcap")["/trial"]) == 2
+
+    resume_to_the_end(scripted, run, tmp_path, "trial 3/3")
+    whole = read_record(run / "trials.mcap")
+    assert [t.record.index for t in whole.trials] == [0, 1, 2] and not whole.attempts  # none lost, none repeated
+    assert [(t.record.policy, t.record.fitness) for t in whole.trials[:2]] == \
+        [(t.record.policy, t.record.fitness) for t in cut.trials]
+    assert whole.complete and whole.recommendation is not None and whole.metadata["resume"]["count"] == "1"
+
+
+@pytest.mark.parametrize("mode", ["stream", "play"])
+def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial_again(board, tmp_path, scripted,
+                                                                                         mode):
+    run = tmp_path / "run"
+    op = scripted(["robot=serial", f"robot.port={board.link}", "budget=2", f"robot.mode={mode}", *SLOW,
+                   f"hydra.run.dir={run}"], tmp_path, use_pty=True)
+    assert "trial 1/2" in op.expect("[ready]")
+    op.send("")
+    review = op.expect("[review] trial 1 attempt 1")
+    assert "trial 2/2" in op.expect("[ready]")
+    mark = len(board.wire_log()) - 1
+    op.send("")
+    started = trial_started(board, mark)
+    op.interrupt()
+    assert op.expect_error("gaitlab: stopping") == FIRST
+    second = time.monotonic()
+    op.interrupt()                                   # while trial 2 is still in flight
+    assert op.finish(timeout=30) == 130
+    stopped = time.monotonic()
+    errors = op.drain_errors()
+    assert errors[-1] == "gaitlab: stopped by Ctrl-C; every finished trial is in the run's trials.mcap"
+    assert not [line for line in errors if "Traceback" in line]
+    assert stopped - second < 10                     # promptly: not after the 2 s trial, nor a hang
+    wire = board.wire_log()
+    assert not [w for w in wire[started.n:] if w.way == "<" and w.command == Cmd.play_done]  # it was cut short
+
+    # The record: finished, trial 1 whole, trial 2 kept as an aborted attempt.
+    topics = official(run / "trials.mcap")
+    assert len(topics["/trial"]) == 1 and len(topics["/attempt"]) == 1
+    cut = read_record(run / "trials.mcap")
+    assert cut.complete and cut.recommendation is None
+    assert [t.record.index for t in cut.trials] == [0]
+    assert f"fitness {cut.trials[0].record.fitness:.1f}," in review
+    assert len(cut.trials[0].telemetry.encoder_counts) > 0 and len(cut.trials[0].telemetry.command_t) == 50
+    assert [(a.record.index, a.record.outcome, a.record.action, a.record.reason) for a in cut.attempts] == \
+        [(1, "aborted", "stop", "abandoned by a second Ctrl-C")]
+
+    resumed_at = time.monotonic()
+    resume_to_the_end(scripted, run, tmp_path, "trial 2/2 attempt 2")
+    done = read_record(run / "trials.mcap")
+    assert [t.record.index for t in done.trials] == [0, 1]                # none lost, none repeated
+    assert (done.trials[0].record.policy, done.trials[0].record.fitness) == \
+        (cut.trials[0].record.policy, cut.trials[0].record.fitness)
+    assert done.trials[1].record.policy == cut.attempts[0].record.policy  # the abandoned trial, run again
+    assert done.trials[1].record.attempt == 2 and len(done.attempts) == 1
+    assert done.complete and done.recommendation is not None and done.metadata["resume"]["count"] == "1"
+
+    # The board: told to rest as the run stopped, and it did, with no step of the table after it.
+    rested = next((w for w in wire[started.n:] if w.way == "<" and w.t > second
+                   and w.text in (f"{Cmd.ack},{Cmd.stop};", f"{Cmd.ack},{Cmd.rest};")), None)
+    refused = [w.text for w in wire[started.n:] if w.way == "<" and w.command == Cmd.error]
+    assert rested is not None, f"the board was not put to rest; it answered {refused}"
+    assert rested.t - second < 5
+    after = servo_writes(board, rested.t, resumed_at)
+    assert all(REST_POSE.get(servo, degrees) == degrees for servo, degrees in after), after
+    last = dict(servo_writes(board, second, resumed_at))
+    assert {servo: last.get(servo) for servo in REST_POSE} == REST_POSE

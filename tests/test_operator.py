@@ -1,0 +1,159 @@
+"""The operator console's ready button and Ctrl-C handling, in process, with real signals.
+
+The end-to-end versions (a real ``gaitlab`` process, the host-built firmware, the board's button
+worked through the simulator) are tests/firmware/test_ready_button.py and test_ctrl_c.py."""
+
+from __future__ import annotations
+
+import io
+import queue
+import signal
+from types import SimpleNamespace
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+from gaitlab import composition, runner
+from gaitlab.errors import RobotError
+from gaitlab.operator import Console, Operator, interrupts
+from gaitlab.recording import TrialRecorder, read_record
+from gaitlab.registry import Registry
+
+REGISTRY = Registry.load()
+FAST = ("gait=interp3", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0", "live=false",
+        "exploits.enabled=false", "optimiser=random", "budget=4")
+
+
+class Keys:
+    """The operator's keyboard: lines put by the test, read by the console's reader thread."""
+
+    def __init__(self) -> None:
+        self.lines: queue.Queue[str] = queue.Queue()
+
+    def readline(self) -> str:
+        return self.lines.get()
+
+    def type(self, line: str) -> None:
+        self.lines.put(line + "\n")
+
+
+def fake_run(button):  # type: ignore[no-untyped-def]
+    return SimpleNamespace(results=[], plan=SimpleNamespace(budget=4), eta_s=lambda: 0.0,
+                           robot=SimpleNamespace(button=button))
+
+
+def console(keys: Keys) -> tuple[Console, io.StringIO]:
+    out = io.StringIO()
+    return Console(review_s=0.0, use_button=True, stream=keys, out=out), out
+
+
+def test_a_button_held_when_the_prompt_appears_counts_only_once_released_and_pressed_again():
+    readings = iter([True, True, True, False, False, True])
+    calls = []
+
+    def button():
+        calls.append(1)
+        return next(readings)
+
+    keys = Keys()
+    ops, out = console(keys)
+    ops.ready(fake_run(button), 1, 1)
+    assert len(calls) == 6  # returned on the press after the release, not on the held button
+    said = out.getvalue().splitlines()
+    assert said[0].startswith("[ready] trial 2/4") and "or its button" in said[0]
+    assert said[1:] == ["[button] the robot's button is down: release it, then press it (or press Enter)"]
+
+
+def test_a_button_that_cannot_be_read_leaves_enter():
+    keys = Keys()
+    calls = []
+
+    def button():
+        calls.append(1)
+        keys.type("")  # the operator presses Enter after the button failed
+        raise RobotError("the board at /dev/rfcomm0 did not answer get_button within 2.0 s")
+
+    ops, out = console(keys)
+    ops.ready(fake_run(button), 0, 1)
+    assert len(calls) == 1  # not asked again in this wait
+    assert "[button] cannot read the robot's button (the board at /dev/rfcomm0 did not answer get_button" \
+        in out.getvalue()
+    assert not ops.stop_requested
+
+
+def test_a_robot_without_a_button_is_asked_once_per_wait():
+    keys = Keys()
+    calls = []
+    ops, out = console(keys)
+
+    def button():
+        calls.append(1)
+        if len(calls) == 1:
+            keys.type("")
+        return None
+
+    ops.ready(fake_run(button), 0, 1)
+    assert len(calls) == 1 and "[button]" not in out.getvalue()
+
+
+def test_no_prompt_once_a_stop_is_requested():
+    keys = Keys()
+    ops, out = console(keys)
+    ops.request_stop("Ctrl-C")
+    ops.ready(fake_run(lambda: pytest.fail("the button is not read")), 3, 1)
+    assert out.getvalue() == ""
+
+
+def test_ctrl_c_once_stops_cleanly_twice_raises_and_later_ones_do_not_cut_the_way_out():
+    op, out = Operator(), io.StringIO()
+    before = signal.getsignal(signal.SIGINT)
+    with interrupts(op, out):
+        signal.raise_signal(signal.SIGINT)
+        assert op.stop_requested == "Ctrl-C"
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)  # the robot is being rested, the record closed: no new exception
+        signal.raise_signal(signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is before
+    assert out.getvalue().splitlines() == [
+        "gaitlab: stopping after the trial in flight (Ctrl-C again: rest pose and stop now)",
+        "gaitlab: already stopping: the robot goes to rest and the record is closed",
+        "gaitlab: already stopping: the robot goes to rest and the record is closed"]
+
+
+def compose_run(*overrides: str):  # type: ignore[no-untyped-def]
+    composition.store_schemas(REGISTRY)
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module=composition.CONFIG_MODULE, version_base=None):
+        return compose(config_name=composition.CONFIG_NAME, overrides=list(overrides))
+
+
+def test_a_second_ctrl_c_while_a_trial_is_written_waits_for_the_write_and_the_run_stops_cleanly(tmp_path,
+                                                                                                 monkeypatch):
+    run = runner.Run(runner.plan(compose_run(*FAST), REGISTRY), tmp_path, operator=Operator())
+    real_trial, real_write = run.robot.run_trial, TrialRecorder._write
+    state = {"first": False, "second": False}
+
+    def trial(table, protocol, index):  # type: ignore[no-untyped-def]
+        if index == 1:
+            signal.raise_signal(signal.SIGINT)  # Ctrl-C while trial 1 is in flight
+            state["first"] = True
+        return real_trial(table, protocol, index)
+
+    def write(self, topic, *args):  # type: ignore[no-untyped-def]
+        real_write(self, topic, *args)
+        if state["first"] and not state["second"] and topic == "/command":
+            state["second"] = True
+            signal.raise_signal(signal.SIGINT)  # again, between the trial's first and last message
+
+    run.robot.run_trial = trial
+    monkeypatch.setattr(TrialRecorder, "_write", write)
+    out = io.StringIO()
+    with interrupts(run.operator, out):
+        summary = run.execute()
+    assert state["second"] and summary.stopped == "Ctrl-C"
+    assert out.getvalue().splitlines()[1] == "gaitlab: writing the record; stopping as soon as it is written"
+    record = read_record(tmp_path / "trials.mcap")
+    assert record.complete and [t.record.index for t in record.trials] == [0, 1] and not record.attempts
+    assert len(record.trials[1].telemetry.encoder_counts) > 0
