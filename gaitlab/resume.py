@@ -67,11 +67,12 @@ def resume(run: str | Path, registry: Registry, overrides: list[str] = (),
     """Continue the run in ``run`` to its budget (``budget=N`` among the overrides extends it).
 
     ``operator`` makes the operator (console) for the rebuilt plan; none by default.
+    ``progress`` is called after each trial unless the run's config (or an override) says live=false.
     """
     path = find_record(run)
     record, plan = load_run(path, registry, overrides)
     _check_resumable(path, record, plan)
-    run_ = runner.Run(plan, path.parent, progress, operator(plan) if operator else None)
+    run_ = runner.Run(plan, path.parent, progress if plan.live else None, operator(plan) if operator else None)
     return run_.resume(record, _note(record, len(record.trials)))
 
 

@@ -180,6 +180,7 @@ class Run:
         self.attempts = 0  # attempts run by this process (retries and re-tests included)
         self._earlier: list[RecordedTrial] = []  # retried attempts of the trial a resume starts with
         self._retests_done = 0
+        self._retest_first = False  # a resume whose periodic re-test was cut off runs it first
         self._timed_out = False
 
     @property
@@ -203,8 +204,13 @@ class Run:
         done = record.trials
         self.catch_up(done)
         self._earlier = record.attempts_of(len(done))
-        self._retests_done = len(record.retests)
+        # A re-test block made after the last finished trial of a run that did not finish may
+        # have been cut off: it is left out of the continued record and run again whole, with
+        # the same robot noise numbers, so the record reads as the uninterrupted run's.
         upto = len(done) if record.recommendation is not None else len(done) - 1
+        self._retests_done = sum(int(r.record.retest.get("after", 0)) <= upto for r in record.retests)
+        every = self.settings.retest.every
+        self._retest_first = bool(every) and upto < len(done) < self.plan.budget and len(done) % every == 0
         return self._execute(lambda: TrialRecorder.continuing(self.record_path, len(done), note, upto))
 
     def catch_up(self, done: list[RecordedTrial]) -> None:
@@ -253,6 +259,8 @@ class Run:
 
     def _loop(self, recorder: TrialRecorder) -> None:
         every = self.settings.retest.every
+        if self._retest_first:
+            self._retest(recorder)
         for index in range(len(self.results), self.plan.budget):
             if self._out_of_time():
                 return

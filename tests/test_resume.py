@@ -141,3 +141,12 @@ def test_resume_of_a_folder_without_a_record_is_one_line(outside):
     result = run_gaitlab("resume", "empty", cwd=outside)
     assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and "holds no trials.mcap" in result.stderr
     shutil.rmtree(outside / "empty")
+
+
+def test_resume_keeps_a_quiet_run_quiet_unless_told_otherwise(tmp_path):
+    runner.run(compose_run("budget=2", "live=false", *SHORT), REGISTRY, tmp_path)
+    lines = []
+    resume(tmp_path, REGISTRY, ["budget=3"], progress=lambda run, result: lines.append(result.record.index))
+    assert lines == []
+    resume(tmp_path, REGISTRY, ["budget=4", "live=true"], progress=lambda run, result: lines.append(result.record.index))
+    assert lines == [3]

@@ -75,3 +75,32 @@ def test_retests_survive_a_resume_that_extends_the_run(tmp_path):
     record = read_record(tmp_path / "trials.mcap")
     assert [t.record.index for t in record.trials] == [0, 1, 2, 3]
     assert [r.record.retest["after"] for r in record.retests] == [3, 3, 4, 4]
+
+
+def test_a_periodic_retest_cut_off_by_a_crash_is_run_again_on_resume(tmp_path):
+    overrides = ("budget=6", "retest.top=1", "retest.repeats=2", "retest.every=3")
+    (tmp_path / "whole").mkdir()
+    make(tmp_path / "whole", *overrides).execute()
+    crashed = make(tmp_path, *overrides)
+    robot_run = crashed.robot.run_trial
+    retests = []
+
+    def crash_in_the_second_retest(table, protocol, index):
+        if index >= runner.RETEST_BASE:
+            retests.append(index)
+            if len(retests) == 2:
+                raise RuntimeError("power cut")
+        return robot_run(table, protocol, index)
+    crashed.robot.run_trial = crash_in_the_second_retest
+    try:
+        crashed.execute()
+    except RuntimeError:
+        pass
+    cut = read_record(tmp_path / "trials.mcap")
+    assert len(cut.trials) == 3 and len(cut.retests) == 1 and cut.recommendation is None
+    resume(tmp_path, REGISTRY, [])
+    record, whole = read_record(tmp_path / "trials.mcap"), read_record(tmp_path / "whole" / "trials.mcap")
+    assert [r.record.retest["after"] for r in record.retests] == [3, 3, 6, 6]
+    assert [(r.record.index, r.record.fitness) for r in record.retests] == \
+        [(r.record.index, r.record.fitness) for r in whole.retests]
+    assert [t.record.fitness for t in record.trials] == [t.record.fitness for t in whole.trials]
