@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import LinAlgError, cho_solve, cholesky, solve_triangular
+from scipy.linalg.lapack import dpotrs as potrs
 from scipy.optimize import minimize
 
 SQRT5 = np.sqrt(5.0)
@@ -65,6 +66,7 @@ class Embedding:
                 first = c == 0 or self.groups[c - 1] != self.groups[c]
                 (self._cos if first else self._sin)[c] = True
         self.onehot = np.eye(self.dimension)[self.groups]   # (features, parameters)
+        self._circular = np.flatnonzero(self._cos | self._sin)
 
     @property
     def width(self) -> int:
@@ -72,15 +74,22 @@ class Embedding:
 
     def features(self, x: np.ndarray) -> np.ndarray:
         """(m, d) unit-cube points -> (m, width) features."""
-        u = x[:, self.groups]
-        angle = 2 * np.pi * u / self._p
-        radius = self._p / (2 * np.pi)
-        return np.where(self._cos, radius * np.cos(angle), np.where(self._sin, radius * np.sin(angle), u))
+        u = x[:, self.groups].astype(float, copy=False)   # a copy; only circular columns change
+        c = self._circular
+        if len(c):
+            angle = 2 * np.pi * u[:, c] / self._p[c]
+            radius = self._p[c] / (2 * np.pi)
+            u[:, c] = np.where(self._cos[c], radius * np.cos(angle), radius * np.sin(angle))
+        return u
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """d feature_c / d x_{group(c)} for each point, shape (m, width)."""
-        angle = 2 * np.pi * x[:, self.groups] / self._p
-        return np.where(self._cos, -np.sin(angle), np.where(self._sin, np.cos(angle), 1.0))
+        out = np.ones((len(x), self.width))
+        c = self._circular
+        if len(c):
+            angle = 2 * np.pi * x[:, self.groups[c]] / self._p[c]
+            out[:, c] = np.where(self._cos[c], -np.sin(angle), np.cos(angle))
+        return out
 
 
 # ----------------------------------------------------------------------------- kernel
@@ -225,7 +234,7 @@ class Posterior:
         diff = zc[:, None, :] - self.z[None, :, :]                     # (m, n, width)
         k, a = _matern(np.sum(diff * diff, 2), self.hyper.signal)
         dk = -a[:, :, None] * diff                                       # dk/dz_c
-        w = cho_solve((self.chol, True), k.T, check_finite=False)        # (n, m)
+        w, _ = potrs(self.chol, k.T, lower=1)                             # (n, m): cho_solve, unwrapped
         mean = k @ self.alpha
         var = np.maximum(self.hyper.signal - np.sum(k.T * w, 0), 1e-12)
         chain = self.emb.jacobian(x) / self._scale                       # dz_c/dx_group(c)

@@ -236,8 +236,10 @@ def _log_h(z: np.ndarray) -> np.ndarray:
     from scipy.special import erfcx, ndtr
 
     z = np.asarray(z, dtype=float)
-    out = np.empty_like(z)
     upper = z > -1.0
+    if upper.all():   # the usual case in the polish: skip the masking
+        return np.log(z * ndtr(z) + np.exp(-0.5 * z * z) / np.sqrt(2 * np.pi))
+    out = np.empty_like(z)
     zu = z[upper]
     out[upper] = np.log(zu * ndtr(zu) + np.exp(-0.5 * zu * zu) / np.sqrt(2 * np.pi))
     zl = np.maximum(z[~upper], -1e8)
