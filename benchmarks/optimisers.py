@@ -318,8 +318,8 @@ def report(results: list[dict], tops: list[dict], gaits: list[str], note: str) -
         medians = {g: [np.median(_true(results, n, g)) for n in order] for g in gaits}
         print("\nFor context, the seed report (section 9.1) ranked Bayesian > hill climbing > genetic on the real "
               "robot; here: " + "; ".join(
-                  f"{g}: " + " > ".join(n for _, n in sorted(zip(m, order), reverse=True)) +
-                  f" ({', '.join(f'{v:.0f}' for v in m)})" for g, m in medians.items()))
+                  f"{g}: " + " > ".join(f"{n} {v:.0f}" for v, n in sorted(zip(m, order), reverse=True))
+                  for g, m in medians.items()))
 
 
 def _true_all(results: list[dict], gait: str) -> list[float]:
