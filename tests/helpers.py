@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +31,25 @@ def run_gaitlab(*args: str, cwd: Path, extra_path: list[Path] = (), timeout: flo
     proc = subprocess.run([python, "-m", "gaitlab", *args], cwd=cwd, env=full_env, capture_output=True,
                           text=True, timeout=timeout)
     return Completed(proc.returncode, proc.stdout, proc.stderr)
+
+
+def start_gaitlab(*args: str, cwd: Path, stderr: int = subprocess.PIPE) -> subprocess.Popen:
+    """Start ``python -m gaitlab ARGS`` from ``cwd``, its progress lines unbuffered on ``stdout``."""
+    return subprocess.Popen([sys.executable, "-m", "gaitlab", *args], cwd=cwd,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE, stderr=stderr,
+                            text=True)
+
+
+def wait_for_trials(proc: subprocess.Popen, count: int, timeout: float = 120.0) -> int:
+    """Read ``proc``'s progress lines until ``count`` trials have finished, its output ends or
+    ``timeout`` s pass; how many finished."""
+    finished, deadline = 0, time.monotonic() + timeout
+    while finished < count and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break  # the process ended
+        finished += line.startswith("trial ")
+    return finished
 
 
 def pip_install_target(source: Path, target: Path) -> Path:

@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import pytest
 from mcap.reader import make_reader
 
-from helpers import run_gaitlab
+from helpers import run_gaitlab, start_gaitlab, wait_for_trials
 from gaitlab.recording import read_record, read_trials
 
 SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
@@ -97,14 +93,8 @@ def test_multirun_writes_one_record_per_job(outside):
 
 
 def test_sigkill_keeps_every_finished_trial(outside):
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=1000", *SHORT, "hydra.run.dir=run"],
-                            cwd=outside, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    finished = 0
-    deadline = time.monotonic() + 120
-    while finished < 4 and time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        finished += line.startswith("trial ")
+    proc = start_gaitlab("budget=1000", *SHORT, "hydra.run.dir=run", cwd=outside)
+    finished = wait_for_trials(proc, 4)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     assert finished >= 4
@@ -116,12 +106,8 @@ def test_sigkill_keeps_every_finished_trial(outside):
 
 
 def test_ctrl_c_finishes_the_record(outside):
-    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=1000", *SHORT, "hydra.run.dir=run"],
-                            cwd=outside, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    seen = 0
-    while seen < 2:
-        seen += proc.stdout.readline().startswith("trial ")
+    proc = start_gaitlab("budget=1000", *SHORT, "hydra.run.dir=run", cwd=outside)
+    assert wait_for_trials(proc, 2) == 2
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130

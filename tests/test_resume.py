@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from helpers import run_gaitlab
+from helpers import run_gaitlab, start_gaitlab, wait_for_trials
 from gaitlab import composition, runner
 from gaitlab.errors import RecordError
 from gaitlab.recording import TrialRecorder, read_record
@@ -66,12 +63,8 @@ def test_resumed_run_asks_what_the_uninterrupted_run_asked(tmp_path, optimiser):
 
 def test_sigkill_then_resume_is_the_uninterrupted_run(outside):
     args = ("budget=30", "seed=2", *SHORT)
-    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", *args, "hydra.run.dir=killed"], cwd=outside,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, text=True)
-    seen, deadline = 0, time.monotonic() + 120
-    while seen < 8 and time.monotonic() < deadline:
-        seen += proc.stdout.readline().startswith("trial ")
+    proc = start_gaitlab(*args, "hydra.run.dir=killed", cwd=outside, stderr=subprocess.DEVNULL)
+    wait_for_trials(proc, 8)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     kept = len(read_record(outside / "killed" / "trials.mcap").trials)
@@ -91,12 +84,8 @@ def test_sigkill_then_resume_is_the_uninterrupted_run(outside):
 
 
 def test_ctrl_c_then_resume_then_extend(outside):
-    proc = subprocess.Popen([sys.executable, "-m", "gaitlab", "budget=20", *SHORT, "hydra.run.dir=run"],
-                            cwd=outside, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    seen = 0
-    while seen < 3:
-        seen += proc.stdout.readline().startswith("trial ")
+    proc = start_gaitlab("budget=20", *SHORT, "hydra.run.dir=run", cwd=outside)
+    assert wait_for_trials(proc, 3) == 3
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)
     assert proc.returncode == 130
