@@ -148,9 +148,11 @@ class Console(Operator):
     def review(self, run: Run, record: TrialRecord) -> Verdict:
         what = (f"re-test {record.index - _retest_base() + 1}" if record.index >= _retest_base()
                 else f"trial {record.index + 1}")
+        # After a stop request there is no review window: say so rather than offer one.
+        offer = ("stopping, so it stands as recorded" if self.stop_requested
+                 else f"i [REASON] within {self.review_s:g} s marks it invalid")
         self.say(f"[review] {what} attempt {record.attempt}: fitness {record.fitness:.1f}, "
-                 f"{record.outcome}{' (' + record.reason + ')' if record.reason else ''}; "
-                 f"i [REASON] within {self.review_s:g} s marks it invalid")
+                 f"{record.outcome}{' (' + record.reason + ')' if record.reason else ''}; {offer}")
         invalid = self._review_window()
         note, self._note = self._note, ""
         if invalid is not None:

@@ -83,7 +83,10 @@ def test_one_ctrl_c_finishes_the_trial_in_flight_and_resume_runs_the_rest(board,
     assert errors[-1] == (f"gaitlab: stopped by Ctrl-C after 2 trials; every finished trial is in {run}/trials.mcap; "
                           f"`gaitlab resume {run}` continues")
     assert not [line for line in errors if "Traceback" in line]
-    assert not [line for line in op.drain_output() if "trial 3/3" in line]  # the next trial was never offered
+    output = op.drain_output()
+    assert not [line for line in output if "trial 3/3" in line]  # the next trial was never offered
+    review = [line for line in output if line.startswith("[review] trial 2 attempt 1")]
+    assert len(review) == 1 and review[0].endswith("stopping, so it stands as recorded")  # no window offered
     done = board.wait_wire(lambda w: w.way == "<" and w.command == Cmd.play_done, after=started.n)
     assert done.t > interrupted                      # the trial in flight played to its end
 
