@@ -77,10 +77,12 @@ class Task:
 class Ours:
     """A registered gaitlab optimiser."""
 
-    def __init__(self, name: str, space, seed: int):
+    def __init__(self, name: str, space, seed: int, overrides: dict | None = None):
         from gaitlab.registry import Registry
 
-        self.opt = Registry.load().get("optimiser", name).cls(space, seed=seed)
+        cls = Registry.load().get("optimiser", name).cls
+        config = dataclasses.replace(cls.default_config(), **overrides) if overrides else None
+        self.opt = cls(space, config, seed=seed)
 
     def ask(self) -> np.ndarray:
         return self.opt.ask()
@@ -147,11 +149,11 @@ class Peer:
         return np.clip(np.array([params[k] for k in self.dists]), 0.0, 1.0)
 
 
-def run(job: tuple[str, str, int, int]) -> dict:
+def run(job: tuple[str, str, int, int, dict]) -> dict:
     """One optimiser, one gait, one seed: ``budget`` noisy trials, then the true score."""
-    name, gait, seed, budget = job
+    name, gait, seed, budget, overrides = job
     task = Task(gait, seed)
-    opt = (Peer if name in PEERS else Ours)(name, task.gait.space, seed)
+    opt = Peer(name, task.gait.space, seed) if name in PEERS else Ours(name, task.gait.space, seed, overrides)
     spent = 0.0
     for i in range(budget):
         start = time.perf_counter()
@@ -260,6 +262,8 @@ def main() -> None:
     parser.add_argument("--ceiling-evals", type=int, default=None, help="noise-free CMA-ES trials per ceiling run")
     parser.add_argument("--ceiling-runs", type=int, default=4, help="noise-free CMA-ES ceiling runs per gait (0: none)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="settings of gaitlab's optimisers for this run (e.g. polish=20), to compare variants")
     parser.add_argument("--json", default=None, help="write every run and ceiling here")
     parser.add_argument("--report", nargs="+", default=None, metavar="JSON",
                         help="run nothing: merge these --json files (a later run of the same optimiser, gait "
@@ -280,7 +284,8 @@ def main() -> None:
     seeds = range(args.first_seed, args.first_seed + (args.seeds or (4 if args.quick else 20)))
     evals = args.ceiling_evals or (300 if args.quick else 3000)
     slow_first = sorted(args.optimisers, key=lambda n: n != "optuna-gp")
-    jobs = [(n, g, s, args.budget) for n in slow_first for g in args.gaits for s in seeds]
+    overrides = _settings(args.set)
+    jobs = [(n, g, s, args.budget, overrides) for n in slow_first for g in args.gaits for s in seeds]
     ceiling_jobs = [(g, s, evals) for g in args.gaits for s in range(args.ceiling_runs)]
     start = time.time()
     with Pool(args.workers, initializer=_single_thread_worker) as pool:
@@ -291,6 +296,19 @@ def main() -> None:
         with open(args.json, "w") as out:
             json.dump({"args": vars(args), "runs": results, "ceilings": tops}, out, indent=1)
     report(results, tops, args.gaits, f"{time.time() - start:.0f} s on {args.workers} workers")
+
+
+def _settings(pairs: list[str]) -> dict:
+    """``KEY=VALUE`` pairs -> a dict of settings, values read as YAML would (numbers, lists)."""
+    import yaml
+
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {pair!r}: give KEY=VALUE, e.g. --set polish=20")
+        out[key] = yaml.safe_load(value)
+    return out
 
 
 def report(results: list[dict], tops: list[dict], gaits: list[str], note: str) -> None:
