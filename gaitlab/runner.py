@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import json
 import platform
 import time
@@ -316,6 +317,7 @@ class Run:
     def _measure(self, index: int, attempt: int, policy: np.ndarray, trial_index: int | None = None) -> TrialResult:
         """Render, limit, run and score one attempt, and classify its outcome."""
         table = self.gait.render(policy, self.plan.protocol.steps)
+        physical = self.physical(policy)  # before the trial: its physics leaves this code's data cold
         started_at, t0 = time.time(), time.monotonic()
         self.attempts += 1
         table, refused = self._limited(table)
@@ -330,7 +332,7 @@ class Run:
                                                "abandoned by a second Ctrl-C")
             raise
         score = self.fitness.score(telemetry)
-        record = self._trial_record(index, policy, score, telemetry, started_at, time.monotonic() - t0)
+        record = self._trial_record(index, policy, score, telemetry, started_at, time.monotonic() - t0, physical)
         record.attempt = attempt
         record.outcome, record.reason, record.flags = self._classify(telemetry)
         return TrialResult(record, telemetry, score)
@@ -497,16 +499,22 @@ class Run:
     # ------------------------------------------------------------------ the record
 
     def _trial_record(self, index: int, policy: np.ndarray, score: Score, telemetry: Telemetry,
-                      started_at: float, duration_s: float) -> TrialRecord:
+                      started_at: float, duration_s: float, physical: dict[str, float] | None = None) -> TrialRecord:
         return TrialRecord(
-            index=index, policy=policy.tolist(), physical=self.physical(policy), gait=self.gait.name,
+            index=index, policy=policy.tolist(), physical=self.physical(policy) if physical is None else physical,
+            gait=self.gait.name,
             fitness=score.value, terms=dict(score.terms), started_at=started_at,
             duration_s=duration_s, simulated_s=self.plan.protocol.gait_s,
             final_counts=list(telemetry.final_counts), info=_jsonable(telemetry.info))
 
     def physical(self, policy: np.ndarray) -> dict[str, float]:
         values = self.gait.to_physical(policy)
-        return {p.name: float(v) for p, v in zip(self.gait.parameters, values)}
+        return {name: float(v) for name, v in zip(self._parameter_names, values)}
+
+    @functools.cached_property
+    def _parameter_names(self) -> tuple[str, ...]:
+        # A gait's parameters follow from its config, fixed once built (as Gait._bounds assumes).
+        return tuple(p.name for p in self.gait.parameters)
 
     def _metadata(self) -> dict[str, dict[str, str]]:
         plugins = {kind: f"{c.info.name} ({c.info.distribution} {c.info.version})"
