@@ -196,8 +196,8 @@ class TrialRecorder:
         into a partial file, which atomically replaces the record once complete; the returned
         recorder then writes the next trials into it. The earlier attempts of those trials and of
         trial ``keep`` are kept, and the re-tests made after at most ``retests_upto`` trials
-        (default ``keep``). Anything else after trial ``keep - 1`` (a trial cut off mid-write,
-        an old recommendation) is left out.
+        (default ``keep``); ``retests_kept`` says how many. Anything else after trial
+        ``keep - 1`` (a trial cut off mid-write, an old recommendation) is left out.
         """
         path = Path(path)
         partial = path.with_name(f".{path.name}.partial")
@@ -226,6 +226,7 @@ class TrialRecorder:
         self._writer.flush()
         self._sync()
         self.trials_written = 0
+        self.retests_kept = 0  # re-tests copied from the record a resumed run continues
 
     def write_trial(self, record: TrialRecord, telemetry: Telemetry, topic: str = "/trial") -> None:
         """Write one trial (telemetry, then its ``/trial`` message) and flush it to disk.
@@ -267,22 +268,23 @@ class TrialRecorder:
             metadata = {name: data for name, data in metadata.items() if name != "resume"}
             self._start({**metadata, "resume": note})
             stream.seek(0)
-            copied = self._copy_trials(_raw_records(stream), keep, retests_upto)
+            copied, self.retests_kept = self._copy_trials(_raw_records(stream), keep, retests_upto)
         if copied != keep:
             raise RecordError(f"record {source} holds {copied} readable trials, expected {keep}; "
                               f"it changed while being continued, so it was left as it was")
         self._sync()
         self.trials_written = copied
 
-    def _copy_trials(self, records: Iterator[Any], keep: int, retests_upto: int) -> int:
+    def _copy_trials(self, records: Iterator[Any], keep: int, retests_upto: int) -> tuple[int, int]:
         """Copy the first ``keep`` trials, the attempts before each and the re-tests made after
-        at most ``retests_upto`` trials, message for message as written (bytes and times).
+        at most ``retests_upto`` trials, message for message as written (bytes and times);
+        return the trials and the re-tests copied.
 
         The attempts of trial ``keep`` (cut off and to be run again) are kept too.
         """
         topics: dict[int, str] = {}
         pending: list[tuple[str, Message]] = []
-        copied = 0
+        copied = retests = 0
         for record in records:
             if isinstance(record, Channel):
                 topics[record.id] = record.topic
@@ -296,8 +298,9 @@ class TrialRecorder:
                         self._write_raw(part_topic, part)
                     self._writer.flush()  # one chunk per trial, as when it was first written
                     copied += topic == "/trial"
+                    retests += topic == "/retest"
                 pending = []
-        return copied
+        return copied, retests
 
     @staticmethod
     def _keeps(topic: str, message: dict[str, Any], copied: int, keep: int, retests_upto: int) -> bool:

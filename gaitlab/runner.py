@@ -209,10 +209,15 @@ class Run:
         # have been cut off: it is left out of the continued record and run again whole, with
         # the same robot noise numbers, so the record reads as the uninterrupted run's.
         upto = len(done) if record.recommendation is not None else len(done) - 1
-        self._retests_done = sum(int(r.record.retest.get("after", 0)) <= upto for r in record.retests)
         every = self.settings.retest.every
         self._retest_first = bool(every) and upto < len(done) < self.plan.budget and len(done) % every == 0
-        return self._execute(lambda: TrialRecorder.continuing(self.record_path, len(done), note, upto))
+
+        def reopen() -> TrialRecorder:
+            recorder = TrialRecorder.continuing(self.record_path, len(done), note, upto)
+            self._retests_done = recorder.retests_kept   # numbered on from the re-tests the copy kept
+            return recorder
+
+        return self._execute(reopen)
 
     def catch_up(self, done: list[RecordedTrial]) -> None:
         """Tell the optimiser each finished trial in order, as the run told it, checking each ask."""
