@@ -322,7 +322,6 @@ class Run:
     def _measure(self, index: int, attempt: int, policy: np.ndarray, trial_index: int | None = None) -> TrialResult:
         """Render, limit, run and score one attempt, and classify its outcome."""
         table = self.gait.render(policy, self.plan.protocol.steps)
-        physical = self.physical(policy)  # before the trial: its physics leaves this code's data cold
         started_at, t0 = time.time(), time.monotonic()
         self.attempts += 1
         table, refused = self._limited(table)
@@ -337,7 +336,7 @@ class Run:
                                                "abandoned by a second Ctrl-C")
             raise
         score = self.fitness.score(telemetry)
-        record = self._trial_record(index, policy, score, telemetry, started_at, time.monotonic() - t0, physical)
+        record = self._trial_record(index, policy, score, telemetry, started_at, time.monotonic() - t0)
         record.attempt = attempt
         record.outcome, record.reason, record.flags = self._classify(telemetry)
         return TrialResult(record, telemetry, score)
@@ -504,10 +503,9 @@ class Run:
     # ------------------------------------------------------------------ the record
 
     def _trial_record(self, index: int, policy: np.ndarray, score: Score, telemetry: Telemetry,
-                      started_at: float, duration_s: float, physical: dict[str, float] | None = None) -> TrialRecord:
+                      started_at: float, duration_s: float) -> TrialRecord:
         return TrialRecord(
-            index=index, policy=policy.tolist(), physical=self.physical(policy) if physical is None else physical,
-            gait=self.gait.name,
+            index=index, policy=policy.tolist(), physical=self.physical(policy), gait=self.gait.name,
             fitness=score.value, terms=dict(score.terms), started_at=started_at,
             duration_s=duration_s, simulated_s=self.plan.protocol.gait_s,
             final_counts=list(telemetry.final_counts), info=_jsonable(telemetry.info))
