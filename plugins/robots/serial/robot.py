@@ -209,7 +209,7 @@ class SerialRobot(Robot):
             raise ConfigError(f"robot.servo_map/rest_pose_deg name unknown joint {unknown[0]!r}; joints are "
                               f"{', '.join(JOINTS)}")
         ids = list(cfg.servo_map.values())
-        if len(set(ids)) != len(ids) or not all(0 <= i < 10 for i in ids):
+        if len(set(ids)) != len(ids) or not all(0 <= i < SERVO_COUNT for i in ids):
             raise ConfigError(f"robot.servo_map={dict(cfg.servo_map)} must give each joint its own servo id 0-9")
         for key in ("servo_min_deg", "servo_max_deg"):
             if len(getattr(cfg, key)) != SERVO_COUNT:
