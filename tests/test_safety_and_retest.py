@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gaitlab import runner
 from gaitlab.recording import read_record
@@ -92,10 +93,8 @@ def test_a_periodic_retest_cut_off_by_a_crash_is_run_again_on_resume(tmp_path):
                 raise RuntimeError("power cut")
         return robot_run(table, protocol, index)
     crashed.robot.run_trial = crash_in_the_second_retest
-    try:
+    with pytest.raises(RuntimeError, match="power cut"):
         crashed.execute()
-    except RuntimeError:
-        pass
     cut = read_record(tmp_path / "trials.mcap")
     assert len(cut.trials) == 3 and len(cut.retests) == 1 and cut.recommendation is None
     resume(tmp_path, REGISTRY, [])
