@@ -9,14 +9,28 @@ Task: the built-in simulator (``robot=pymunk``, default config and noise), fitne
 the default protocol, ``--budget`` trials per run. Every optimiser sees the same seeds: run seed
 ``s`` seeds the optimiser and the robot, so trial ``i`` of every optimiser meets the same noise.
 
-Score of a run: the TRUE fitness of its recommended policy, re-measured on the simulator with
-noise off (so a lucky trial does not count). gaitlab's optimisers recommend through
-``recommend()``; the Optuna peers through ``study.best_trial`` (what their users get). GPSampler
-is also scored the way ``bayes`` recommends (the trial with the best posterior mean of its own GP),
-in the row "optuna-gp (posterior mean)".
+Score of a run: the TRUE fitness of its recommended policy, so a lucky trial does not count:
+its mean over ``--judge-repeats`` noisy trials in a fixed set of simulated worlds (the judge: the
+simulator with its default noise, seeded with ``JUDGE_SEED``, which no run uses), the same worlds
+for every policy. Not the noise-off simulator: the nominal world is one deterministic world whose
+contacts make its fitness a rough function of the policy, with narrow spikes, and a long
+noise-free search finds exactly those (``benchmarks/roughness.py``: the best ``interp4`` policy of
+a noise-free CMA-ES run scores 5770 there but 4885 judged, and moving its angles by 0.2 degrees
+takes its noise-off score as low as 5287, its judged score no lower than 4859). A real servo
+takes whole degrees; what a user wants is the gait that walks well on average, which is
+also what the noisy trials an optimiser sees measure. The noise-off value is kept in each run as
+``noise_off`` and printed too. gaitlab's optimisers recommend through ``recommend()``; the Optuna
+peers through ``study.best_trial`` (what their users get). GPSampler is also scored the way
+``bayes`` recommends (the trial with the best posterior mean of its own GP), in the row
+"optuna-gp (posterior mean)".
 
-Ceiling: the best true fitness found by long noise-free CMA-ES runs (``--ceiling-evals`` each,
-restarting), or by any benchmark run if one beat it; each score is also a percentage of it.
+Ceiling: the best true fitness found by long runs, or by any benchmark run if one beat it; each
+score is also a percentage of it. Three kinds of long run, ``--ceiling-runs`` of each, with noise
+streams of their own: CMA-ES (pycma, restarting) for ``--ceiling-evals`` noisy trials, the judge
+scoring its search distribution's mean every 200 trials; CMA-ES for as many noise-free trials,
+the judge scoring the same checkpoints and the best policy it found; and ``bayes`` for a tenth as
+many noisy trials, its recommendation judged every 100. The best judged policy of a long run is
+picked among many judged ones, so the ceiling leans high: the targets are, if anything, harder.
 
 The peers (Optuna's GPSampler, TPESampler and CmaEsSampler) need the ``bench`` extra:
 ``pip install .[bench]``.
@@ -37,6 +51,11 @@ import numpy as np
 OURS = ("random", "hillclimb", "genetic", "bayes", "cmaes")
 PEERS = ("optuna-gp", "optuna-tpe", "optuna-cmaes")
 GAITS = ("interp4", "osc")
+JUDGE_SEED = 2_000_003           # the judge's worlds: a noise stream no run or ceiling run draws from
+JUDGE_REPEATS = 32               # trials per judged policy: ~8% spread of a good gait -> ~1.5% standard error
+CEILING_SEED = 1_000_000         # long noisy ceiling runs draw their trials' noise from seeds above this
+CHECKPOINT = 200                 # a long run's search distribution is judged every this many trials
+CEILING_KINDS = ("noisy", "noise-free", "bayes")   # bayes runs a tenth of --ceiling-evals trials
 _LIMITS = None
 
 
@@ -46,7 +65,7 @@ _LIMITS = None
 class Task:
     """One gait on the simulator: noisy trials for the optimiser, noise-free ones for scoring."""
 
-    def __init__(self, gait: str, seed: int):
+    def __init__(self, gait: str, seed: int, repeats: int = JUDGE_REPEATS):
         from gaitlab.contracts import Protocol
         from gaitlab.registry import Registry
 
@@ -59,16 +78,26 @@ class Task:
         self.protocol = Protocol()
         self.robot = robot_cls(seed=seed)
         self.robot.connect()
-        self.truth = robot_cls(dataclasses.replace(robot_cls.default_config(), noise=False), seed=0)
-        self.truth.connect()
+        self.nominal = robot_cls(dataclasses.replace(robot_cls.default_config(), noise=False), seed=0)
+        self.nominal.connect()
+        self.judge = robot_cls(seed=JUDGE_SEED)
+        self.judge.connect()
+        self.repeats = repeats
 
     def trial(self, policy: np.ndarray, index: int) -> float:
-        table = self.gait.render(policy, self.protocol.steps)
-        return self.fitness.score(self.robot.run_trial(table, self.protocol, index)).value
+        return self._score(self.robot, policy, index)
 
     def true_fitness(self, policy: np.ndarray) -> float:
+        """The policy's mean fitness over the judge's ``repeats`` worlds (the same for every policy)."""
+        return float(np.mean([self._score(self.judge, policy, i) for i in range(self.repeats)]))
+
+    def noise_off_fitness(self, policy: np.ndarray) -> float:
+        """The policy's fitness in the one nominal world, the simulator with its noise off."""
+        return self._score(self.nominal, policy, 0)
+
+    def _score(self, robot, policy: np.ndarray, index: int) -> float:
         table = self.gait.render(policy, self.protocol.steps)
-        return self.fitness.score(self.truth.run_trial(table, self.protocol, 0)).value
+        return self.fitness.score(robot.run_trial(table, self.protocol, index)).value
 
 
 # ----------------------------------------------------------------------------- optimisers
@@ -149,48 +178,84 @@ class Peer:
         return np.clip(np.array([params[k] for k in self.dists]), 0.0, 1.0)
 
 
-def run(job: tuple[str, str, int, int, dict]) -> dict:
+def run(job: tuple[str, str, int, int, dict, int, int]) -> dict:
     """One optimiser, one gait, one seed: ``budget`` noisy trials, then the true score."""
-    name, gait, seed, budget, overrides = job
-    task = Task(gait, seed)
+    name, gait, seed, budget, overrides, repeats, evaluated = job
+    task = Task(gait, seed, repeats)
     opt = Peer(name, task.gait.space, seed) if name in PEERS else Ours(name, task.gait.space, seed, overrides)
-    spent = 0.0
+    spent, trials = 0.0, []
     for i in range(budget):
         start = time.perf_counter()
         policy = opt.ask()
         spent += time.perf_counter() - start
         value = task.trial(policy, i)
+        trials.append((value, policy))
         start = time.perf_counter()
         opt.tell(policy, value)
         spent += time.perf_counter() - start
-    out = {"optimiser": name, "gait": gait, "seed": seed, "budget": budget, "true": task.true_fitness(opt.recommend()),
-           "lucky_true": task.true_fitness(opt.best_observed()), "overhead_s": spent}
+    recommended = opt.recommend()
+    out = {"optimiser": name, "gait": gait, "seed": seed, "budget": budget, "true": task.true_fitness(recommended),
+           "noise_off": task.noise_off_fitness(recommended), "lucky_true": task.true_fitness(opt.best_observed()),
+           "overhead_s": spent}
+    if evaluated:   # how good a pick could be: the best judged of the run's luckiest trials
+        luckiest = sorted(trials, key=lambda vp: -vp[0])[:evaluated]
+        out["best_evaluated_true"] = max([task.true_fitness(p) for _, p in luckiest] + [out["true"]])
     alternative = getattr(opt, "posterior_mean_recommend", lambda: None)()
     if alternative is not None:
         out["posterior_mean_true"] = task.true_fitness(alternative)
     return out
 
 
-def ceiling(job: tuple[str, int, int]) -> dict:
-    """Noise-free CMA-ES (pycma, restarting) for ``evals`` trials: what the task allows."""
+def _long_bayes(task: Task, gait: str, seed: int, budget: int) -> dict:
+    """``bayes`` itself for ``budget`` noisy trials, its recommendation judged every 100."""
+    opt = Ours("bayes", task.gait.space, seed)
+    judged = []
+    for i in range(budget):
+        policy = opt.ask()
+        opt.tell(policy, task.trial(policy, i))
+        if (i + 1) % 100 == 0 or i + 1 == budget:
+            recommended = opt.recommend()
+            judged.append((task.true_fitness(recommended), recommended))
+    true, policy = max(judged, key=lambda tp: tp[0])
+    return {"gait": gait, "kind": "bayes", "seed": seed, "true": true, "policy": policy.tolist(), "evals": budget,
+            "noise_off": task.noise_off_fitness(policy)}
+
+
+def ceiling(job: tuple[str, str, int, int, int]) -> dict:
+    """A long CMA-ES run (pycma, restarting) of ``evals`` trials, noisy or noise-free: what the task
+    allows. The judge scores the search distribution's mean every ``CHECKPOINT`` trials (and, noise-free,
+    the best policy found); the best judged policy is the run's ceiling."""
     import cma
 
-    gait, seed, evals = job
-    task = Task(gait, 0)
+    gait, kind, seed, evals, repeats = job
+    task = Task(gait, CEILING_SEED + seed, repeats)
+    if kind == "bayes":
+        return _long_bayes(task, gait, seed, evals // 10)
+    measure = task.trial if kind == "noisy" else lambda x, _index: task.noise_off_fitness(x)
     rng = np.random.default_rng(1000 + seed)
-    best, best_x, used = -np.inf, None, 0
+    judged: list[tuple[float, np.ndarray]] = []
+    best_free, best_free_x, used, due = -np.inf, None, 0, CHECKPOINT
     while used < evals:
         es = cma.CMAEvolutionStrategy(rng.random(task.gait.dimension), 0.3,
                                       {"bounds": [0, 1], "seed": int(rng.integers(1, 2**31)), "verbose": -9,
                                        "verb_log": 0, "verb_disp": 0})
         while not es.stop() and used < evals:
-            xs = es.ask()
-            values = [task.true_fitness(np.clip(x, 0, 1)) for x in xs]
+            xs = [np.clip(x, 0, 1) for x in es.ask()]
+            values = [measure(x, used + i) for i, x in enumerate(xs)]
             used += len(xs)
             es.tell(xs, [-v for v in values])
-            if max(values) > best:
-                best, best_x = max(values), np.clip(xs[int(np.argmax(values))], 0, 1)
-    return {"gait": gait, "seed": seed, "true": best, "policy": best_x.tolist(), "evals": used}
+            if max(values) > best_free:
+                best_free, best_free_x = max(values), xs[int(np.argmax(values))]
+            if used >= due:
+                due += CHECKPOINT
+                mean = np.clip(es.result.xfavorite, 0, 1)
+                judged.append((task.true_fitness(mean), mean))
+    out = {"gait": gait, "kind": kind, "seed": seed, "evals": used}
+    if kind == "noise-free":   # the best noise-off policy too, to show what a noise-free search finds
+        judged.append((task.true_fitness(best_free_x), best_free_x))
+        out.update(best_noise_off=best_free, best_noise_off_policy=best_free_x.tolist())
+    true, policy = max(judged, key=lambda tp: tp[0])
+    return dict(out, true=true, policy=policy.tolist(), noise_off=task.noise_off_fitness(policy))
 
 
 # ----------------------------------------------------------------------------- report
@@ -218,16 +283,53 @@ def table(results: list[dict], ceilings: dict[str, float], names: list[str], gai
 
 
 def luck_table(results: list[dict], names: list[str], gaits: list[str]) -> str:
-    lines = ["| optimiser | " + " | ".join(f"{g}: recommended | {g}: luckiest trial" for g in gaits) + " |",
-             "|---|" + "---:|---:|" * len(gaits)]
+    best = _evaluated(results)
+    extra = " | {g}: best evaluated" if best else ""
+    lines = ["| optimiser | " + " | ".join(f"{g}: recommended | {g}: luckiest trial" + extra.format(g=g)
+                                           for g in gaits) + " |",
+             "|---|" + ("---:|---:|---:|" if best else "---:|---:|") * len(gaits)]
     for name in names:
         cells = []
         for g in gaits:
-            rec = np.median(_true(results, name, g))
-            lucky = np.median([r["lucky_true"] for r in results if r["optimiser"] == name and r["gait"] == g])
-            cells.append(f"{rec:.0f} | {lucky:.0f}")
+            mine = [r for r in results if r["optimiser"] == name and r["gait"] == g]
+            cell = f"{np.median([r['true'] for r in mine]):.0f} | {np.median([r['lucky_true'] for r in mine]):.0f}"
+            if best:
+                found = [r["best_evaluated_true"] for r in mine if "best_evaluated_true" in r]
+                cell += f" | {np.median(found):.0f}" if found else " | -"
+            cells.append(cell)
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _kinds(tops: list[dict]) -> str:
+    """'3 noisy, 3 noise-free CMA-ES x 4004 trials, 3 bayes x 400' for one gait's long runs."""
+    if not tops:
+        return "none"
+    parts = []
+    for kind in CEILING_KINDS:
+        mine = [t for t in tops if t.get("kind", "noise-free") == kind]
+        if mine:
+            what = "bayes" if kind == "bayes" else f"{kind} CMA-ES"
+            parts.append(f"{len(mine)} {what} x {max(t['evals'] for t in mine)} trials")
+    return ", ".join(parts)
+
+
+def _evaluated(results: list[dict]) -> bool:
+    return any("best_evaluated_true" in r for r in results)
+
+
+def noise_off_table(results: list[dict], names: list[str], gaits: list[str]) -> str:
+    lines = ["| optimiser | " + " | ".join(f"{g}: noise-off" for g in gaits) + " |", "|---|" + "---:|" * len(gaits)]
+    for name in names:
+        cells = [f"{np.median([r['noise_off'] for r in results if r['optimiser'] == name and r['gait'] == g]):.0f}"
+                 for g in gaits]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _ceiling_noise_off(tops: list[dict], results: list[dict], value: float, gait: str) -> str:
+    found = [t for t in tops + results if t["gait"] == gait and t["true"] == value and "noise_off" in t]
+    return f"{found[0]['noise_off']:.0f}" if found else "not recorded"
 
 
 def _true(results: list[dict], name: str, gait: str) -> list[float]:
@@ -259,8 +361,13 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=100)
     parser.add_argument("--gaits", nargs="+", default=list(GAITS))
     parser.add_argument("--optimisers", nargs="+", default=list(OURS + PEERS))
-    parser.add_argument("--ceiling-evals", type=int, default=None, help="noise-free CMA-ES trials per ceiling run")
-    parser.add_argument("--ceiling-runs", type=int, default=4, help="noise-free CMA-ES ceiling runs per gait (0: none)")
+    parser.add_argument("--ceiling-evals", type=int, default=None, help="CMA-ES trials per ceiling run")
+    parser.add_argument("--ceiling-runs", type=int, default=3,
+                        help="long runs per gait of each kind: noisy CMA-ES, noise-free CMA-ES, bayes (0: none)")
+    parser.add_argument("--evaluated", type=int, default=0, metavar="N",
+                        help="also judge each run's N luckiest trials: the best pick its trials allowed")
+    parser.add_argument("--judge-repeats", type=int, default=JUDGE_REPEATS,
+                        help="noisy trials in the judge's worlds that make one true score")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
                         help="settings of gaitlab's optimisers for this run (e.g. polish=20), to compare variants")
@@ -272,21 +379,29 @@ def main() -> None:
     if args.report:
         merged: dict[tuple, dict] = {}
         tops: list[dict] = []
+        measures = {}
         for path in args.report:
             with open(path) as saved:
                 data = json.load(saved)
+            measures[path] = _measure(data["args"].get("judge_repeats"))
             merged.update({(r["optimiser"], r["gait"], r["seed"]): r for r in data["runs"]})
             tops += data["ceilings"]
+        if len(set(measures.values())) > 1:
+            raise SystemExit("--report: these files score runs differently ("
+                             + "; ".join(f"{p}: {m}" for p, m in measures.items())
+                             + "); merge only files made with the same --judge-repeats")
         results = list(merged.values())
         gaits = [g for g in GAITS if any(r["gait"] == g for r in results)]
-        report(results, tops, gaits, f"merged from {', '.join(args.report)}")
+        report(results, tops, gaits, next(iter(measures.values())), f"merged from {', '.join(args.report)}")
         return
     seeds = range(args.first_seed, args.first_seed + (args.seeds or (4 if args.quick else 20)))
-    evals = args.ceiling_evals or (300 if args.quick else 3000)
+    evals = args.ceiling_evals or (300 if args.quick else 4000)
     slow_first = sorted(args.optimisers, key=lambda n: n != "optuna-gp")
     overrides = _settings(args.set)
-    jobs = [(n, g, s, args.budget, overrides) for n in slow_first for g in args.gaits for s in seeds]
-    ceiling_jobs = [(g, s, evals) for g in args.gaits for s in range(args.ceiling_runs)]
+    jobs = [(n, g, s, args.budget, overrides, args.judge_repeats, args.evaluated) for n in slow_first
+            for g in args.gaits for s in seeds]
+    ceiling_jobs = [(g, kind, s, evals, args.judge_repeats) for g in args.gaits for kind in CEILING_KINDS
+                    for s in range(args.ceiling_runs)]
     start = time.time()
     with Pool(args.workers, initializer=_single_thread_worker) as pool:
         pending = pool.map_async(ceiling, ceiling_jobs)
@@ -295,7 +410,15 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"args": vars(args), "runs": results, "ceilings": tops}, out, indent=1)
-    report(results, tops, args.gaits, f"{time.time() - start:.0f} s on {args.workers} workers")
+    report(results, tops, args.gaits, _measure(args.judge_repeats),
+           f"{time.time() - start:.0f} s on {args.workers} workers")
+
+
+def _measure(repeats: int | None) -> str:
+    """How a file's runs were scored (files from before the judge have no ``judge_repeats``)."""
+    if repeats is None:
+        return "the noise-off simulator (one nominal world)"
+    return f"the mean of {repeats} noisy trials in the judge's worlds (seed {JUDGE_SEED})"
 
 
 def _settings(pairs: list[str]) -> dict:
@@ -311,7 +434,7 @@ def _settings(pairs: list[str]) -> dict:
     return out
 
 
-def report(results: list[dict], tops: list[dict], gaits: list[str], note: str) -> None:
+def report(results: list[dict], tops: list[dict], gaits: list[str], measure: str, note: str) -> None:
     """Print the tables of a set of runs and ceiling runs."""
     ceilings = {g: max([t["true"] for t in tops if t["gait"] == g] + _true_all(results, g)) for g in gaits}
     results = results + [dict(r, optimiser=f"{r['optimiser']} (posterior mean)", true=r["posterior_mean_true"])
@@ -321,13 +444,18 @@ def report(results: list[dict], tops: list[dict], gaits: list[str], note: str) -
     seeds = sorted({r["seed"] for r in results})
     budgets = sorted({r.get("budget", 100) for r in results})
     counts = {g: [t for t in tops if t["gait"] == g] for g in gaits}
-    print(f"True fitness of the recommended policy after {'/'.join(map(str, budgets))} trials, {len(seeds)} seeds "
-          f"({seeds[0]}..{seeds[-1]}); best median in bold; ceiling = best of "
-          + ", ".join(f"{g}: {len(c)} x {max([t['evals'] for t in c] or [0])}" for g, c in counts.items())
-          + f" noise-free CMA-ES trials (or of any run, if higher). {note}.\n")
+    print(f"True fitness (scored as {measure}) of the recommended policy after {'/'.join(map(str, budgets))} "
+          f"trials, {len(seeds)} seeds ({seeds[0]}..{seeds[-1]}); best median in bold; ceiling = best judged "
+          f"policy of the long runs ({'; '.join(f'{g}: {_kinds(c)}' for g, c in counts.items())}) "
+          f"or of any run, if higher. {note}.\n")
     print(table(results, ceilings, names, gaits))
-    print("\nMedian true fitness of the recommendation versus of the luckiest single trial:\n")
+    print("\nMedian true fitness of the recommendation versus of the luckiest single trial"
+          + (" and of the best of a run's luckiest trials (--evaluated)" if _evaluated(results) else "") + ":\n")
     print(luck_table(results, [n for n in names if "(" not in n], gaits))
+    if all("noise_off" in r for r in results if "(" not in r["optimiser"]):
+        print("\nMedian noise-off fitness of the same recommendations (one nominal world; the ceiling's policy: "
+              + ", ".join(f"{g} {_ceiling_noise_off(tops, results, ceilings[g], g)}" for g in gaits) + "):\n")
+        print(noise_off_table(results, [n for n in names if "(" not in n], gaits))
     print("\nMean optimiser time per run (s): " + ", ".join(
         f"{n} {np.mean([r['overhead_s'] for r in results if r['optimiser'] == n]):.1f}"
         for n in names if "(" not in n))
