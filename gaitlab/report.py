@@ -12,9 +12,12 @@ A multirun (a folder of job folders, e.g. ``multirun/DATE/TIME``):
 
 - ``grid.png``: optimiser (rows) x gait (columns); the median across seeds of the best fitness
   so far per trial, with the interquartile band;
-- ``report.md``: per cell, the *true* fitness of each job's recommendation (played once more on
-  the simulator with its noise off; for other robots the optimiser's own estimate, said so),
-  as median and interquartile range across seeds.
+- ``report.md``: per cell, the *true* fitness of each job's recommendation, as median and
+  interquartile range across seeds: its mean over ``--repeats`` trials on the simulator with the
+  job's noise, in the same worlds for every job (seed ``JUDGE_SEED``, so luck does not count and
+  cells compare on equal terms); once with noise off if the job ran without noise; for other
+  robots the optimiser's own estimate, said so. Not one noise-off trial: the noise-off
+  simulator's fitness has narrow spikes a search can find (``benchmarks/roughness.py``).
 
 Every simulator trial the report plays is recorded under ``report/`` like any other trial.
 """
@@ -40,6 +43,8 @@ FITNESS_UNITS = {"encoder": "encoder pulses", "distance": "mm"}
 #: the schematic's leg, metres: root reach of joint 1, femur, tibia; and the chassis, wheel
 SKETCH = {"reach": 0.04, "femur": 0.06, "tibia": 0.085, "chassis": 0.20, "wheel": 0.053}
 GIF_FRAMES = 60
+JUDGE_SEED = 2_000_003   # the worlds every multirun job's recommendation is judged in (no sweep's own seed)
+JUDGE_REPEATS = 32       # ~8% trial-to-trial spread of a good gait -> ~1.5% standard error of the mean
 
 
 def main(argv: list[str]) -> int:
@@ -48,6 +53,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("path", help="a run folder, or a multirun folder of job folders")
     parser.add_argument("--out", default="", help="where to write (default PATH/report)")
     parser.add_argument("--no-gif", action="store_true", help="skip the walking animation")
+    parser.add_argument("--repeats", type=_positive, default=JUDGE_REPEATS,
+                        help=f"noisy trials that make a multirun job's true fitness (default {JUDGE_REPEATS})")
     args = parser.parse_args(argv)
     path = Path(args.path)
     out = Path(args.out) if args.out else path / "report"
@@ -55,9 +62,15 @@ def main(argv: list[str]) -> int:
     if (path / DEFAULT_RECORD).is_file() or path.is_file():
         written = run_report(path, out, registry, gif=not args.no_gif)
     else:
-        written = multirun_report(path, out, registry)
+        written = multirun_report(path, out, registry, args.repeats)
     print(f"report: {written}")
     return 0
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of trials; give 1 or more, e.g. 32")
+    return int(text)
 
 
 def _pyplot() -> Any:
@@ -238,7 +251,7 @@ def _save(fig: Any, path: Path) -> Path:
 # ----------------------------------------------------------------------------- a multirun
 
 
-def multirun_report(folder: Path, out: Path, registry: Registry) -> Path:
+def multirun_report(folder: Path, out: Path, registry: Registry, repeats: int = JUDGE_REPEATS) -> Path:
     """The optimiser x gait grid and the true-fitness table of a sweep; returns the Markdown file."""
     jobs = [load(p.parent, registry) for p in sorted(folder.glob(f"*/{DEFAULT_RECORD}"))]
     if not jobs:
@@ -249,7 +262,7 @@ def multirun_report(folder: Path, out: Path, registry: Registry) -> Path:
     for job in jobs:
         cells[(job.name("optimiser"), job.name("gait"))].append(job)
     grid = grid_figure(cells, out / "grid.png")
-    truth = {cell: [true_fitness(job, out, registry) for job in members] for cell, members in cells.items()}
+    truth = {cell: [true_fitness(job, out, registry, repeats) for job in members] for cell, members in cells.items()}
     markdown = out / "report.md"
     markdown.write_text(multirun_markdown(folder, cells, truth, grid))
     return markdown
@@ -286,8 +299,9 @@ def _band(ax: Any, members: list[Loaded]) -> None:
     ax.plot(trials, median, lw=2, label="median best so far")
 
 
-def true_fitness(job: Loaded, out: Path, registry: Registry) -> tuple[float, str]:
-    """The recommendation's fitness on the simulator with noise off, else the optimiser's estimate."""
+def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDGE_REPEATS) -> tuple[float, str]:
+    """The recommendation's mean fitness over ``repeats`` simulator trials in the judge's worlds
+    (once, if the job ran noise-free), else the optimiser's estimate; and how it was obtained."""
     rec = job.record.recommendation
     robot_config = job.plan.choices["robot"].config
     if rec is None:
@@ -297,12 +311,18 @@ def true_fitness(job: Loaded, out: Path, registry: Registry) -> tuple[float, str
         return float(rec["estimate"]), "the optimiser's estimate (the robot has no noise-free mode)"
     from gaitlab import composition
 
-    cfg = composition.config_from_yaml(job.record.metadata["config"]["yaml"], registry, ["robot.noise=false"])
+    noisy = bool(robot_config.noise)
+    override = [f"seed={JUDGE_SEED}"] if noisy else []
+    cfg = composition.config_from_yaml(job.record.metadata["config"]["yaml"], registry, override)
     plan = runner.plan(cfg, registry)
     folder = out / "truth" / job.path.parent.name
     (folder / plan.record).unlink(missing_ok=True)
-    result = runner.Run(plan, folder).play(np.asarray(rec["policy"], dtype=float), 1, {"source": str(job.path)})
-    return result[0].score.value, "played again, noise off"
+    results = runner.Run(plan, folder).play(np.asarray(rec["policy"], dtype=float), repeats if noisy else 1,
+                                            {"source": str(job.path)})
+    value = float(np.mean([r.score.value for r in results]))
+    if noisy:
+        return value, f"mean of {len(results)} noisy trials (seed {JUDGE_SEED})"
+    return value, "played again (the job ran noise-free)"
 
 
 def multirun_markdown(folder: Path, cells: dict, truth: dict, grid: Path) -> str:

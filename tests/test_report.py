@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+import yaml
 from PIL import Image
 
+from gaitlab.recording import read_record, read_trials
+from gaitlab.report import JUDGE_SEED
 from helpers import run_gaitlab
 
 SHORT = ("protocol.cycles=1", "protocol.rest_s=0.5")
@@ -31,15 +35,38 @@ def test_multirun_report_has_the_grid_and_a_true_fitness_row_per_cell(outside):
     sweep = run_gaitlab("-m", "optimiser=random,hillclimb", "gait=interp3,osc", "seed=0,1", "budget=3", *SHORT,
                         "live=false", "hydra.sweep.dir=sweep", cwd=outside)
     assert sweep.code == 0, sweep.stderr
-    result = run_gaitlab("report", "sweep", cwd=outside)
+    result = run_gaitlab("report", "sweep", "--repeats", "3", cwd=outside)
     assert result.code == 0, result.stderr
-    with Image.open(outside / "sweep" / "report" / "grid.png") as image:
+    report = outside / "sweep" / "report"
+    with Image.open(report / "grid.png") as image:
         assert image.format == "PNG"
-    rows = [line for line in (outside / "sweep" / "report" / "report.md").read_text().splitlines()
+    rows = [line for line in (report / "report.md").read_text().splitlines()
             if re.match(r"\| (random|hillclimb) \| (interp3|osc) \| 2 \| -?\d", line)]
     assert len(rows) == 4
-    assert all("played again, noise off" in row for row in rows)
-    assert len(list((outside / "sweep" / "report" / "truth").glob("*/trials.mcap"))) == 8
+    assert all(f"mean of 3 noisy trials (seed {JUDGE_SEED})" in row for row in rows)
+    truths = sorted((report / "truth").glob("*/trials.mcap"))
+    assert len(truths) == 8
+    for path in truths:   # each job's true fitness: three trials in the judge's worlds, recorded
+        trials = read_trials(path)
+        assert [t.record.index for t in trials] == [0, 1, 2] and len({t.record.fitness for t in trials}) == 3
+    # the table's medians are the medians of the recorded means, job by job
+    means = {p.parent.name: np.mean([t.record.fitness for t in read_trials(p)]) for p in truths}
+    cells = {p.parent.name: _cell(outside / "sweep" / p.parent.name / "trials.mcap") for p in truths}
+    for row in rows:
+        cell = (row.split("|")[1].strip(), row.split("|")[2].strip())
+        mine = [means[job] for job, c in cells.items() if c == cell]
+        assert len(mine) == 2 and f"| {np.median(mine):.1f} [" in row
+
+
+def _cell(record_path):
+    """(optimiser, gait) of a job, from its record's composed config."""
+    config = yaml.safe_load(read_record(record_path).metadata["config"]["yaml"])
+    return config["optimiser"]["name"], config["gait"]["name"]
+
+
+def test_report_repeats_must_be_a_positive_count(outside):
+    result = run_gaitlab("report", str(outside), "--repeats", "0", cwd=outside)
+    assert result.code == 2 and "--repeats" in result.stderr and "give 1 or more" in result.stderr
 
 
 def test_report_of_a_folder_without_runs_is_one_line(outside):
