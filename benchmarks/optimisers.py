@@ -48,11 +48,13 @@ from multiprocessing import Pool
 
 import numpy as np
 
+# the judge's worlds (a noise stream no run or ceiling run draws from) and trials per judged policy:
+# the same as gaitlab report's true fitness of a multirun job
+from gaitlab.report import JUDGE_REPEATS, JUDGE_SEED
+
 OURS = ("random", "hillclimb", "genetic", "bayes", "cmaes")
 PEERS = ("optuna-gp", "optuna-tpe", "optuna-cmaes")
 GAITS = ("interp4", "osc")
-JUDGE_SEED = 2_000_003           # the judge's worlds: a noise stream no run or ceiling run draws from
-JUDGE_REPEATS = 32               # trials per judged policy: ~8% spread of a good gait -> ~1.5% standard error
 CEILING_SEED = 1_000_000         # long noisy ceiling runs draw their trials' noise from seeds above this
 CHECKPOINT = 200                 # a long run's search distribution is judged every this many trials
 CEILING_KINDS = ("noisy", "noise-free", "bayes")   # bayes runs a tenth of --ceiling-evals trials
