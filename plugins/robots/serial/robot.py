@@ -41,13 +41,15 @@ class SerialConfig:
     watchdog_ms: int = setting(1000, low=100, high=60000,
                                help="the board goes to rest when the host is silent this long while servos are driven")
     servo_map: dict[str, int] = setting({j: i for i, j in enumerate(JOINTS)},
-                                        help="joint name -> servo id (0-9) on the board")
-    servo_min_deg: list[int] = setting([0] * 10, low=0, high=180,
-                                       help="lowest angle per servo id 0-9: checked on the host and, for mapped "
-                                            "servos, enforced by the board (inside its compiled limits)")
-    servo_max_deg: list[int] = setting([180] * 10, low=0, high=180,
-                                       help="highest angle per servo id 0-9: checked on the host and, for mapped "
-                                            "servos, enforced by the board (inside its compiled limits)")
+                                        help=f"joint name -> servo id (0-{SERVO_COUNT - 1}) on the board")
+    servo_min_deg: list[int] = setting([0] * SERVO_COUNT, low=0, high=180,
+                                       help=f"lowest angle per servo id 0-{SERVO_COUNT - 1}: checked on the host "
+                                            "and, for mapped servos, enforced by the board (inside its "
+                                            "compiled limits)")
+    servo_max_deg: list[int] = setting([180] * SERVO_COUNT, low=0, high=180,
+                                       help=f"highest angle per servo id 0-{SERVO_COUNT - 1}: checked on the host "
+                                            "and, for mapped servos, enforced by the board (inside its "
+                                            "compiled limits)")
     rest_pose_deg: dict[str, int] = setting({"left.1": 90, "left.2": 160, "left.3": 90,
                                              "right.1": 90, "right.2": 20, "right.3": 90},
                                             help="joint name -> servo angle of the rest pose (legs lifted)")
@@ -210,11 +212,12 @@ class SerialRobot(Robot):
                               f"{', '.join(JOINTS)}")
         ids = list(cfg.servo_map.values())
         if len(set(ids)) != len(ids) or not all(0 <= i < SERVO_COUNT for i in ids):
-            raise ConfigError(f"robot.servo_map={dict(cfg.servo_map)} must give each joint its own servo id 0-9")
+            raise ConfigError(f"robot.servo_map={dict(cfg.servo_map)} must give each joint its own servo id "
+                              f"0-{SERVO_COUNT - 1}")
         for key in ("servo_min_deg", "servo_max_deg"):
             if len(getattr(cfg, key)) != SERVO_COUNT:
-                raise ConfigError(f"robot.{key} has {len(getattr(cfg, key))} entries; give one per servo id 0-9 "
-                                  f"({SERVO_COUNT})")
+                raise ConfigError(f"robot.{key} has {len(getattr(cfg, key))} entries; give one per servo id "
+                                  f"0-{SERVO_COUNT - 1} ({SERVO_COUNT})")
         for joint, servo in cfg.servo_map.items():
             low, high = cfg.servo_min_deg[servo], cfg.servo_max_deg[servo]
             if low > high:
