@@ -19,7 +19,10 @@ from helpers import EXAMPLES, ROOT, run_gaitlab
 def fresh_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     venv = tmp_path_factory.mktemp("fresh") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
-    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    # --no-compile: byte-compiling SciPy and scikit-learn on install is most of the set-up's time, and
+    # Python compiles what the tests import anyway.
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
+           "--no-compile"]
     source = source_copy(venv.parent / "source")
     subprocess.run([*pip, str(source)], check=True, timeout=900, cwd=tmp_path_factory.getbasetemp())
     example = shutil.copytree(EXAMPLES / "gaitlab-wave", venv.parent / "gaitlab-wave")
