@@ -352,8 +352,7 @@ class Run:
         config = self.settings.exploits
         if not config.enabled:
             return "ok", "", []
-        finding = exploits.check_trial(telemetry, self.motion, config.window_s, config.coast_s, config.slack_m,
-                                       config.push_factor, config.max_speed_factor)
+        finding = exploits.check_trial(telemetry, self.motion, config)
         if finding is None:
             return "ok", "", []
         return "suspect", finding.reason(), [f"suspect: {finding.check}"]

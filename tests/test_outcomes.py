@@ -163,7 +163,7 @@ def test_a_trial_cut_between_its_attempts_resumes_with_its_retry_count(tmp_path)
 def test_a_stop_rule_ends_the_run_resumably(tmp_path):
     """A detector with no slack fires on the first trial that rolls: suspect=stop stops the run there."""
     args = ("optimiser=random", "budget=3", "exploits.enabled=true", "exploits.slack_m=0", "exploits.push_factor=0.1",
-            "outcomes.suspect.then=stop")
+            "exploits.share=0", "exploits.min_m=0", "exploits.coast_slack_m_s=100", "outcomes.suspect.then=stop")
     run = runner.Run(runner.plan(compose_run(*FAST, *args), REGISTRY), tmp_path)
     summary = run.execute()
     record = read_record(tmp_path / "trials.mcap")

@@ -131,10 +131,9 @@ class PymunkRobot(Robot):
             return None
         g, coxa = PLATFORM, PLATFORM_SERVOS[1]
         legs = [side for side in ("left", "right") if self.config.legs in ("both", side)]
-        # at servo centre (90, 90, 90) the tibia hangs straight down and the foot just touches flat ground
         return Motion(metres_per_pulse=2 * math.pi * g.wheel_radius / g.encoder_ppr,
                       legs=tuple((f"{side}.1", f"{side}.2", f"{side}.3") for side in legs),
-                      coxa_m=g.coxa, femur_m=g.femur, tibia_m=g.tibia, ground_z_m=-g.tibia,
+                      coxa_m=g.coxa, femur_m=g.femur, tibia_m=g.tibia, ground_z_m=_foot_ground_z(g, self.config.caster),
                       coxa_speed_deg_s=60.0 / coxa.s_per_60deg,
                       mirrored=tuple(self.config.mirror_right and side == "right" for side in legs))
 
@@ -149,6 +148,21 @@ class PymunkRobot(Robot):
                 "servos": {f"joint {j}": spec.describe() for j, spec in servos.items()},
                 "ground": {"preset": c.ground, **self.ground.describe()},
                 "config": config_dict(c), "legs_joints": LEG_JOINTS[c.model]}
+
+
+def _foot_ground_z(g, caster: bool) -> float:
+    """Where a foot below the hip meets flat ground (m, from the hip, in the chassis frame) with the
+    robot at rest. On wheels and caster the plate is level and at servo centre (90, 90, 90) the
+    foot just touches; without the caster the plate rests nose-down on its front edge, so the
+    ground is that much nearer the hips."""
+    if caster:
+        return -g.tibia
+    edge = np.array([g.chassis_length / 2, -g.chassis_thickness / 2])
+    to_axle = np.array([g.axle_x, 0.0]) - edge
+    # the ground runs from the plate's front edge tangent under the wheel
+    tilt = math.atan2(-to_axle[1], -to_axle[0]) + math.asin(g.wheel_radius / float(np.hypot(*to_axle)))
+    below_hip = g.hip_y - edge[1] + math.tan(tilt) * (edge[0] - g.hip_x)
+    return -(below_hip - g.foot_radius / math.cos(tilt))
 
 
 def _chipmunk_version() -> str:
