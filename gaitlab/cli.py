@@ -1,50 +1,82 @@
 """The ``gaitlab`` command.
 
-    gaitlab [OVERRIDES...]        run an optimisation (Hydra: gait=osc budget=50 seed=3, -m for sweeps)
+    gaitlab [-m] [OVERRIDES...]   run an optimisation (Hydra: gait=osc budget=50 seed=3, -m for sweeps)
     gaitlab plugins               list every installed plugin
+    gaitlab check [KIND NAME ...]  run the conformance checks on installed plugins (all by default)
     gaitlab resume RUN [budget=N]  continue a run that was cut off, in the same record
     gaitlab play RUN [--trial K] [--repeat R] [--export FILE] [OVERRIDES...]
                                   play a run's recommended gait (or trial K) on any robot
     gaitlab report RUN|MULTIRUN   PNG figures and a Markdown summary of a run or a sweep
+    gaitlab calibrate robot=serial robot.port=... --joint left.2
+                                  find and save one servo's safe range, with a person watching
+    gaitlab [OVERRIDES...] --help  the commands, and the settings of the plugins the overrides choose
+    gaitlab --version             gaitlab's version
 
 Errors the user can fix print one line and exit 2; set GAITLAB_TRACEBACK=1 for the full traceback.
+Start-up is kept short: Hydra is imported only for a run (or its help), and a plain ``kind=NAME``
+naming no installed plugin is refused before that.
 """
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, NoReturn
 
-from gaitlab.errors import GaitlabError
+from gaitlab.errors import ConfigError, GaitlabError, did_you_mean
+
+if TYPE_CHECKING:  # imported for a command only when it runs: start-up stays short
+    from gaitlab.checks import Verdict
+    from gaitlab.composition import RunPlan
+    from gaitlab.operator import Operator, Stop
+    from gaitlab.registry import PluginInfo, Registry
+    from gaitlab.summary import RunSummary
 
 TRACEBACK_ENV = "GAITLAB_TRACEBACK"
 INTERRUPTED = 130
 
 # Hydra flags that ask for information or change where configs come from: left to Hydra alone.
-_HYDRA_OWN_FLAGS = {"-h", "--help", "--hydra-help", "-c", "--cfg", "-i", "--info", "-sc", "--shell-completion",
+_HYDRA_OWN_FLAGS = {"--hydra-help", "-c", "--cfg", "-i", "--info", "-sc", "--shell-completion",
                     "-cp", "--config-path", "-cn", "--config-name", "-cd", "--config-dir", "--resolve",
                     "--experimental-rerun", "-p", "--package"}
 _MULTIRUN_FLAGS = {"-m", "--multirun"}
+_HELP_FLAGS = {"-h", "--help"}
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``gaitlab`` console script."""
     argv = sys.argv[1:] if argv is None else argv
+    logging.raiseExceptions = False  # a log file on a full disk must not print tracebacks over the run
     try:
         code = _dispatch(argv)
     except GaitlabError as exc:
         code = _report(exc)
     except KeyboardInterrupt:
-        print("gaitlab: stopped by Ctrl-C; every finished trial is in the run's trials.mcap", file=sys.stderr)
-        code = INTERRUPTED
+        code = _interrupted()
     sys.exit(code)
 
 
+def _interrupted() -> int:
+    """Stopped at once by a second signal: say so, exit 128 + the first signal's number."""
+    stop = _Operators.last_stop
+    why = stop.why if stop else "Ctrl-C"
+    print(f"gaitlab: stopped by {why}; every finished trial is in the run's record, and "
+          f"`gaitlab resume RUN` runs the one in flight again", file=sys.stderr)
+    return stop.exit_code if stop and stop.exit_code else INTERRUPTED
+
+
 def _dispatch(argv: list[str]) -> int:
-    commands = {"plugins": lambda _: _plugins(), "resume": _resume, "play": _play, "report": _report_command}
-    if argv[:1] and argv[0] in commands:
-        return commands[argv[0]](argv[1:])
+    if argv[:1] and argv[0] in COMMANDS:
+        return COMMANDS[argv[0]].run(argv[1:])
+    if "--version" in argv:
+        return _version()
+    if _HELP_FLAGS & set(argv):
+        return _help([a for a in argv if a not in _HELP_FLAGS | _MULTIRUN_FLAGS])
     return _run(argv)
 
 
@@ -55,63 +87,161 @@ def _report(exc: GaitlabError) -> int:
     return exc.exit_code
 
 
-def _plugins() -> int:
-    from gaitlab.console import plugins_table
-    from gaitlab.registry import Registry
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are gaitlab's one line and exit code 2."""
 
-    print(plugins_table(Registry.load()))
+    def error(self, message: str) -> NoReturn:
+        raise ConfigError(f"{self.prog}: {message}; `{self.prog} --help` shows how to use it")
+
+
+def _version() -> int:
+    from gaitlab import __version__, console
+
+    console.say(f"gaitlab {__version__}")
     return 0
 
 
-def _resume(argv: list[str]) -> int:
-    import argparse
+def _plugins(argv: list[str]) -> int:
+    _Parser(prog="gaitlab plugins", description=COMMANDS["plugins"].summary).parse_args(argv)
+    from gaitlab import console
+    from gaitlab.registry import Registry
 
+    console.say(console.plugins_table(Registry.load()))
+    return 0
+
+
+def _check(argv: list[str]) -> int:
+    parser = _Parser(prog="gaitlab check", description=COMMANDS["check"].summary + "; exit 1 if one breaks "
+                     "a rule, with a line per breach naming the plugin and the rule (docs/plugins.md has them)")
+    parser.add_argument("plugins", nargs="*", metavar="KIND NAME",
+                        help="the plugins to check, e.g. `gait wave` (or gait=wave); every installed one if none")
+    args = parser.parse_args(argv)
+    from gaitlab import console
+    from gaitlab.checks import check_installed
+    from gaitlab.registry import Registry
+
+    registry = Registry.load()
+    chosen = _chosen(args.plugins, registry)
+    load_failures = [] if args.plugins else registry.failures
+    verdicts = []
+    for line in load_failures:
+        console.say(f"error: {line}")
+    for info in chosen:
+        verdict = check_installed(info)
+        verdicts.append(verdict)
+        for line in _verdict_lines(verdict):
+            console.say(line)
+    breaches = sum(v.breach is not None for v in verdicts)
+    skipped = sum(bool(v.skipped) for v in verdicts)
+    warnings = sum(len(v.advice) for v in verdicts if v.breach is None)
+    unloaded = f", {len(load_failures)} failed to load" if load_failures else ""
+    console.say(f"checked {_count(len(verdicts), 'plugin')}: {len(verdicts) - breaches - skipped} passed, "
+                f"{breaches} failed, {skipped} skipped{unloaded}; {_count(warnings, 'warning')}")
+    return 1 if breaches or load_failures else 0
+
+
+def _chosen(words: list[str], registry: Registry) -> list[PluginInfo]:
+    """The plugins ``KIND NAME`` pairs (or ``KIND=NAME``) name; every installed one for none."""
+    from gaitlab.registry import KINDS
+
+    tokens = [part for word in words for part in word.split("=", 1)]
+    if len(tokens) % 2:
+        raise ConfigError(f"gaitlab check takes KIND NAME pairs, e.g. `gaitlab check gait wave`; got {' '.join(words)}")
+    pairs = list(zip(tokens[::2], tokens[1::2]))
+    for kind, _ in pairs:
+        if kind not in KINDS:
+            raise ConfigError(f"gaitlab check: unknown plugin kind {kind!r}{did_you_mean(kind, KINDS)}; kinds are "
+                              f"{', '.join(KINDS)}")
+    return [registry.get(kind, name) for kind, name in pairs] if pairs else registry.all()
+
+
+def _count(n: int, thing: str) -> str:
+    return f"{n} {thing}" + ("" if n == 1 else "s")
+
+
+def _verdict_lines(verdict: Verdict) -> list[str]:
+    """``error:`` for a breach, ``skipped:``, ``ok:``, then a ``warning:`` per advice not followed."""
+    if verdict.breach is not None:
+        breach = verdict.breach
+        return [f"error: {verdict.label} breaks the rule '{breach.rule}': {breach.detail}"]
+    if verdict.skipped:
+        how = _first_paragraph(verdict.info.cls.conformance_config).replace("``", "`").rstrip(".")
+        return [f"skipped: {verdict.label}: {verdict.skipped}" + (f" ({how})" if how else "")]
+    lines = [f"ok: {verdict.label}" + (f" ({_count(len(verdict.advice), 'warning')})" if verdict.advice else "")]
+    advice = [f"warning: {verdict.label} does not follow the advice '{a.rule}': {a.detail}" for a in verdict.advice]
+    return lines + advice
+
+
+def _resume(argv: list[str]) -> int:
     from gaitlab import console
     from gaitlab.registry import Registry
     from gaitlab.resume import resume
 
-    parser = argparse.ArgumentParser(prog="gaitlab resume", description="Continue a run that was cut off.")
+    parser = _Parser(prog="gaitlab resume", description="Continue a run that was cut off.")
     parser.add_argument("run", help="the run's folder (or its trials.mcap)")
     parser.add_argument("overrides", nargs="*", help="key=value, e.g. budget=200 to extend a finished run")
     args = parser.parse_intermixed_args(argv)
     registry = Registry.load()
     registry.warn_failures()
     op = _Operators()
-    with op.interrupts():
-        summary = resume(args.run, registry, args.overrides, progress=console.progress_line, operator=op)
-    print(console.summary_text(summary), flush=True)
-    if summary.stopped and summary.recommendation is None:
-        _say_stopped(summary)
+    with op.interrupts(), _run_log(Path(args.run)):
+        summary = resume(args.run, registry, args.overrides, progress=console.print_progress, operator=op)
+    return _finished(summary)
+
+
+def _finished(summary: RunSummary) -> int:
+    """Print the end of a run (and why it stopped); its exit code."""
+    from gaitlab import console
+
+    console.say(console.summary_text(summary))
+    if summary.stop is not None and summary.stop.why and summary.recommendation is None:
+        _say_stopped(summary, summary.stop)
     return _exit_code(summary)
+
+
+@contextlib.contextmanager
+def _run_log(run: Path) -> Iterator[None]:
+    """The run folder's ``gaitlab.log`` takes this process's log lines (Hydra does it for new runs)."""
+    folder = run if run.is_dir() else run.parent
+    handler = None
+    if folder.is_dir() and os.access(folder, os.W_OK):
+        handler = logging.FileHandler(folder / "gaitlab.log")
+        handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
+        logging.getLogger().addHandler(handler)
+        logging.getLogger().setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        if handler is not None:
+            logging.getLogger().removeHandler(handler)
+            handler.close()
 
 
 class _Operators:
     """Makes the run's operator from its plan (the console for robots that need a person) and
-    routes Ctrl-C to it: once, a clean stop after the trial in flight; twice, stop now."""
+    routes Ctrl-C (SIGTERM, SIGHUP) to it: once, a clean stop after the trial in flight; twice, stop now."""
+
+    last_stop: Stop | None = None  # the stop the last signal asked for, for the exit code of an abrupt one
 
     def __init__(self) -> None:
         from gaitlab.operator import Operator
 
         self.operator = Operator()
 
-    def __call__(self, plan):  # type: ignore[no-untyped-def]
+    def __call__(self, plan: RunPlan) -> Operator:
         from gaitlab.operator import operator_for
 
         made = operator_for(plan.settings, plan.choices["robot"].info.cls)
-        made.stop_requested = self.operator.stop_requested
+        made.stop = self.operator.stop
         self.operator = made
         return made
 
-    def interrupts(self):  # type: ignore[no-untyped-def]
-        import contextlib
-
+    @contextlib.contextmanager
+    def interrupts(self) -> Iterator[None]:
         from gaitlab.operator import interrupts
 
-        @contextlib.contextmanager
-        def routed():  # type: ignore[no-untyped-def]
-            with interrupts(_Forward(self)):
-                yield
-        return routed()
+        with interrupts(_Forward(self)):
+            yield
 
 
 class _Forward:
@@ -124,19 +254,24 @@ class _Forward:
     def stop_requested(self) -> str:
         return self._operators.operator.stop_requested
 
-    def request_stop(self, why: str) -> None:
-        self._operators.operator.request_stop(why)
+    def request_stop(self, why: str, exit_code: int = 0) -> None:
+        self._operators.operator.request_stop(why, exit_code)
+        _Operators.last_stop = self._operators.operator.stop
 
 
-def _say_stopped(summary) -> None:  # type: ignore[no-untyped-def]
-    why = "by Ctrl-C" if summary.stopped == "Ctrl-C" else f"({summary.stopped})"
-    print(f"gaitlab: stopped {why} after {len(summary.results)} trials; every finished trial is in "
-          f"{summary.record_path}; `gaitlab resume {summary.record_path.parent}` continues", file=sys.stderr)
+def _say_stopped(summary: RunSummary, stop: Stop) -> None:
+    from gaitlab import console
+
+    signals = ("Ctrl-C", "SIGTERM", "SIGHUP")
+    why = f"by {stop.why}" if stop.why in signals else f"({stop.why})"
+    prefix = "gaitlab: error: stopped" if stop.exit_code == 2 else "gaitlab: stopped"
+    console.say(f"{prefix} {why} after {len(summary.trials)} trials; every finished trial is in "
+                f"{summary.record_path}; `gaitlab resume {summary.record_path.parent}` continues", sys.stderr)
 
 
-def _exit_code(summary) -> int:  # type: ignore[no-untyped-def]
-    """0 for a finished run or a quit by the operator; 130 for one stopped by Ctrl-C."""
-    return INTERRUPTED if summary.stopped == "Ctrl-C" else 0
+def _exit_code(summary: RunSummary) -> int:
+    """0 for a finished run or a quit by the operator; 128 + the signal for a signal; 2 for a rule's stop."""
+    return summary.stop.exit_code if summary.stop and summary.recommendation is None else 0
 
 
 def _play(argv: list[str]) -> int:
@@ -145,51 +280,200 @@ def _play(argv: list[str]) -> int:
     return play_main(argv)
 
 
+def _calibrate(argv: list[str]) -> int:
+    from gaitlab.calibrate import main as calibrate_main
+
+    return calibrate_main(argv)
+
+
 def _report_command(argv: list[str]) -> int:
     from gaitlab.report import main as report_main
 
     return report_main(argv)
 
 
-def _run(argv: list[str]) -> int:
-    import hydra
+# ----------------------------------------------------------------------------- runs
 
-    from gaitlab import composition
+
+#: the keys a sweep varies, for the label of each job's lines (set for the jobs, in any process)
+SWEPT_ENV = "GAITLAB_SWEPT_KEYS"
+
+
+def _swept_keys(overrides: list[str]) -> list[str]:
+    """The keys of the overrides that sweep (``seed=0,1``, ``seed=range(3)``, ``x=choice(a,b)``)."""
+    keys = []
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if "," in value or value.startswith(("range(", "choice(", "glob(", "interval(")):
+            keys.append(key.lstrip("+~"))
+    return keys
+
+
+def _job_label(hydra_cfg) -> str:  # type: ignore[no-untyped-def]
+    """A sweep job's label: its number and the values of the keys the sweep varies."""
+    swept = set(filter(None, os.environ.get(SWEPT_ENV, "").split(",")))
+    varied = [o for o in hydra_cfg.overrides.task if o.partition("=")[0].lstrip("+~") in swept]
+    return f"#{hydra_cfg.job.num}" + (f" {','.join(varied)}" if varied else "")
+
+
+def _run(argv: list[str]) -> int:
     from gaitlab.registry import Registry
 
     registry = Registry.load()
     registry.warn_failures()
+    checked = not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv)
+    overrides = [a for a in argv if a not in _MULTIRUN_FLAGS]
+    os.environ[SWEPT_ENV] = ",".join(_swept_keys(overrides))  # jobs in other processes see it too
+    if checked:
+        registry.check_choices(overrides)  # before Hydra is even imported
+
+    import hydra
+
+    from gaitlab import composition
+
     composition.store_schemas(registry)
-    if not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv):
-        overrides = [a for a in argv if a not in _MULTIRUN_FLAGS]
-        composition.check_overrides(overrides, registry)
-        if any(a in _MULTIRUN_FLAGS for a in argv):
-            composition.check_parallel(overrides, registry)
+    if checked:
+        composition.check_overrides(overrides, registry, multirun=any(a in _MULTIRUN_FLAGS for a in argv))
     task = hydra.main(version_base=None, config_path=f"pkg://{composition.CONFIG_MODULE}",
                       config_name=composition.CONFIG_NAME)(lambda cfg: _task(cfg, registry))
     sys.argv = [sys.argv[0], *argv]
-    task()
+    try:
+        task()
+    except composition.Refused as refused:  # by the run-folder check, inside Hydra
+        raise refused.error from None
     return 0
 
 
-def _task(cfg, registry) -> None:  # type: ignore[no-untyped-def]
+def _task(cfg: Any, registry: Registry) -> None:
     """One Hydra job: a whole optimisation run in the job's output folder."""
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
 
-    from gaitlab import console, runner
+    from gaitlab import composition, console, runner
+    from gaitlab.runfolder import command_line, locked
 
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    hydra_cfg = HydraConfig.get()
+    out_dir = Path(hydra_cfg.runtime.output_dir)
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    label = _job_label(hydra_cfg) if multirun else ""
     op = _Operators()
     try:
-        with op.interrupts():
-            summary = runner.run(cfg, registry, out_dir, progress=console.progress_line if cfg.live else None,
-                                 operator=op)
+        cfg = composition.replayed(cfg, registry, list(hydra_cfg.overrides.task))
+        with op.interrupts(), locked(out_dir, command_line()):
+            summary = runner.run(cfg, registry, out_dir, operator=op, label=label,
+                                 progress=console.print_progress if cfg.live else console.log_progress)
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
-    print(console.summary_text(summary), flush=True)
-    if summary.stopped and summary.recommendation is None:
-        _say_stopped(summary)
-        sys.exit(_exit_code(summary))
+    code = _finished(summary)
+    if code:
+        sys.exit(code)
+
+
+# ----------------------------------------------------------------------------- help
+
+
+_USAGE = """\
+usage: gaitlab [-m] [KEY=VALUE ...]   run an optimisation; KEY=VALUE changes any setting below
+       gaitlab COMMAND [ARGS ...]    `gaitlab COMMAND --help` for a command's own arguments"""
+
+_OPTIONS = [
+    ("-m, --multirun", "a sweep: one job per combination of comma-separated values, e.g. -m gait=interp3,osc"),
+    ("--cfg job|hydra|all", "print the composed config and exit"),
+    ("--hydra-help", "Hydra's own options (hydra.run.dir=PATH, hydra/launcher=joblib, ...)"),
+    ("--version", "print gaitlab's version and exit"),
+    ("-h, --help", "this help; with KIND=NAME (gait=osc --help) it shows that plugin's settings"),
+]
+
+
+def _help(overrides: list[str]) -> int:
+    """The commands, the options, and every setting of the run the overrides describe."""
+    from gaitlab import composition, console
+    from gaitlab.registry import Registry
+
+    registry = Registry.load()
+    registry.warn_failures()
+    registry.check_choices(overrides)
+    composition.store_schemas(registry)
+    cfg = composition.compose_job(overrides, registry)
+    console.say("\n".join([_USAGE, "", *_help_commands(), "", *_help_options(), "", *_help_settings(cfg, registry)]))
+    return 0
+
+
+def _help_commands() -> list[str]:
+    width = max(map(len, COMMANDS))
+    return ["commands:", *(f"  {name:<{width}}  {command.summary}" for name, command in COMMANDS.items())]
+
+
+def _help_options() -> list[str]:
+    width = max(len(flag) for flag, _ in _OPTIONS)
+    return ["options:", *(f"  {flag:<{width}}  {text}" for flag, text in _OPTIONS)]
+
+
+def _help_settings(cfg: Any, registry: Any) -> list[str]:
+    """A block per chosen plugin, then the run's own settings: key = value, help, allowed values."""
+    from gaitlab.registry import KINDS
+    from gaitlab.settings import RunConfig, setting_docs
+
+    lines = ["plugins (KIND=NAME chooses another; `gaitlab plugins` lists where each comes from):"]
+    lines += [f"  {kind:<9}  {', '.join(registry.names(kind))}" for kind in KINDS]
+    for kind in KINDS:
+        info = registry.get(kind, cfg[kind].name)
+        lines += ["", f"{kind}={info.name} ({info.distribution} {info.version}): {_first_line(info.cls)}"]
+        lines += _setting_lines(setting_docs(info.cls.Config, kind), cfg)
+    lines += ["", "run settings:", *_setting_lines(setting_docs(RunConfig, skip=tuple(KINDS)), cfg)]
+    return lines
+
+
+def _setting_lines(docs: list[Any], cfg: Any) -> list[str]:
+    from omegaconf import OmegaConf
+
+    shown = [(f"{d.key}={_shown(OmegaConf.select(cfg, d.key))}", d) for d in docs]
+    width = min(40, max((len(text) for text, _ in shown), default=0))
+    return [f"  {text:<{width}}  {d.help}{'  ' + d.allowed if d.allowed else ''}".rstrip() for text, d in shown]
+
+
+def _shown(value: Any) -> str:
+    from omegaconf import OmegaConf
+
+    if OmegaConf.is_config(value):
+        value = OmegaConf.to_container(value)
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {v}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(map(str, value)) + "]"
+    return str(value) if value != "" else "''"
+
+
+def _first_line(documented: object) -> str:
+    return (documented.__doc__ or "").strip().split("\n", 1)[0]
+
+
+def _first_paragraph(documented: object) -> str:
+    return " ".join((documented.__doc__ or "").strip().split("\n\n", 1)[0].split())
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+class _Command:
+    """A subcommand: what runs it and the line ``gaitlab --help`` shows for it."""
+
+    def __init__(self, run: Callable[[list[str]], int], summary: str):
+        self.run, self.summary = run, summary
+
+
+COMMANDS: dict[str, _Command] = {
+    "plugins": _Command(_plugins, "list every installed plugin: kind, name, distribution, version"),
+    "check": _Command(_check, "run the conformance checks on installed plugins (KIND NAME ...; all by default)"),
+    "resume": _Command(_resume, "continue a run that was cut off (Ctrl-C, crash, power cut) in the same record"),
+    "play": _Command(_play, "play a run's recommended gait (or one of its trials) again, on any robot"),
+    "report": _Command(_report_command, "PNG figures and a Markdown summary of a run or a sweep"),
+    "calibrate": _Command(_calibrate, "find and save one servo's safe range on the robot, with a person watching"),
+}
 
 
 if __name__ == "__main__":

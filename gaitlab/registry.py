@@ -8,7 +8,10 @@ becomes one line naming the distribution and the entry point, and every other pl
 from __future__ import annotations
 
 import dataclasses
+import functools
+import re
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Any
@@ -16,11 +19,11 @@ from typing import Any
 import pluggy
 
 from gaitlab import hookspecs
-from gaitlab.contracts import Fitness, Gait, Optimiser, Robot
+from gaitlab.contracts import Fitness, Gait, Optimiser, Plugin, Robot
 from gaitlab.errors import PluginConflictError, UnknownPluginError
 
 #: plugin kind -> (registration hook, base class)
-KINDS: dict[str, tuple[str, type]] = {
+KINDS: dict[str, tuple[str, type[Plugin[Any]]]] = {
     "gait": ("gaitlab_gaits", Gait),
     "optimiser": ("gaitlab_optimisers", Optimiser),
     "fitness": ("gaitlab_fitnesses", Fitness),
@@ -34,7 +37,7 @@ class PluginInfo:
 
     kind: str
     name: str
-    cls: type
+    cls: type[Any]  # a subclass of the kind's base class (Gait, Optimiser, Fitness or Robot)
     distribution: str
     version: str
     entry_point: str
@@ -87,7 +90,7 @@ class Registry:
                 self.manager.check_pending()
                 return
             except pluggy.PluginValidationError as exc:
-                plugin_id = self.manager.get_name(exc.plugin)
+                plugin_id = self.manager.get_name(exc.plugin) or ""
                 self.manager.unregister(exc.plugin)
                 self._fail(self._sources.pop(plugin_id), f"is invalid: {exc}")
 
@@ -98,7 +101,7 @@ class Registry:
                 for plugin_cls in self._call(impl, source):
                     self._add(kind, base, plugin_cls, source)
 
-    def _call(self, impl: Any, source: _Source) -> list[type]:
+    def _call(self, impl: Any, source: _Source) -> list[Any]:
         try:
             return list(impl.function() or [])
         except Exception as exc:
@@ -143,23 +146,48 @@ class Registry:
         found = [info for kind in KINDS for infos in self._found[kind].values() for info in infos]
         return sorted(found, key=lambda i: (list(KINDS).index(i.kind), i.name, i.distribution))
 
+    def check_choices(self, overrides: Iterable[str]) -> None:
+        """Refuse a plain ``kind=NAME`` (or sweep ``kind=A,B``) override naming no installed plugin.
+
+        It reads the command line's text alone, so the commonest typo is refused without
+        composing a config; anything less plain is left to the composition's own check.
+        """
+        for override in overrides:
+            choice = _CHOICE.fullmatch(override)
+            if choice is None or choice["kind"] not in KINDS:
+                continue
+            for name in choice["names"].split(","):
+                if name not in self._found[choice["kind"]]:
+                    raise UnknownPluginError(choice["kind"], name, self.names(choice["kind"]))
+
     def warn_failures(self, stream: Any = None) -> None:
         for line in self.failures:
             print(line, file=stream or sys.stderr)
 
 
+_CHOICE = re.compile(r"(?P<kind>\w+)=(?P<names>[\w.-]+(?:,[\w.-]+)*)")
+
+
 def _source_of(ep: metadata.EntryPoint) -> _Source:
     dist = getattr(ep, "dist", None)
-    name = dist.metadata["Name"] if dist is not None else "unknown"
-    version = dist.version if dist is not None else "?"
+    name, version = _name_and_version(dist) if dist is not None else ("unknown", "?")
     return _Source(name, version, f"{ep.name} = {ep.value}")
 
 
-def _contract_problem(plugin_cls: Any, base: type) -> str:
+@functools.lru_cache(maxsize=None)
+def _name_and_version(dist: metadata.Distribution) -> tuple[str, str]:
+    # Each read parses the distribution's METADATA file (its long README included), and every
+    # entry point of a distribution shares one Distribution: read it once, not twice per plugin.
+    meta = dist.metadata
+    return meta["Name"], meta["Version"]
+
+
+def _contract_problem(plugin_cls: object, base: type) -> str:
     if not (isinstance(plugin_cls, type) and issubclass(plugin_cls, base)):
         return f"it is not a subclass of gaitlab.{base.__name__}"
-    if not isinstance(getattr(plugin_cls, "name", None), str) or not plugin_cls.name:
+    name = getattr(plugin_cls, "name", None)
+    if not isinstance(name, str) or not name:
         return "it has no string `name`"
-    if not dataclasses.is_dataclass(plugin_cls.Config):
+    if not dataclasses.is_dataclass(getattr(plugin_cls, "Config", None)):
         return "its `Config` is not a dataclass"
     return ""

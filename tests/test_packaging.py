@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -18,10 +20,18 @@ def fresh_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     venv = tmp_path_factory.mktemp("fresh") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
-    subprocess.run([*pip, str(ROOT)], check=True, timeout=900, cwd=tmp_path_factory.getbasetemp())
+    source = source_copy(venv.parent / "source")
+    subprocess.run([*pip, str(source)], check=True, timeout=900, cwd=tmp_path_factory.getbasetemp())
     example = shutil.copytree(EXAMPLES / "gaitlab-wave", venv.parent / "gaitlab-wave")
     subprocess.run([*pip, str(example)], check=True, timeout=300, cwd=tmp_path_factory.getbasetemp())
     return venv
+
+
+def source_copy(target: Path) -> Path:
+    """A copy of the source tree to build from: setuptools leaves a build/ folder behind, whose
+    stale files a later build of the tree itself would install."""
+    return shutil.copytree(ROOT, target, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "*.egg-info", "__pycache__", ".mypy_cache", "outputs", "multirun"))
 
 
 def venv_python(venv: Path) -> str:
@@ -49,6 +59,27 @@ def test_no_generic_top_level_names_are_installed(fresh_venv):
     assert not (site / "conf").exists()
     assert (site / "gaitlab" / "conf" / "config.yaml").is_file()
     assert (site / "gaitlab" / "conf" / "experiment" / "crawler.yaml").is_file()
+
+
+def test_the_installed_package_is_typed(fresh_venv):
+    """PEP 561: the marker that lets a type checker read gaitlab's annotations, for every subpackage."""
+    assert (site_packages(fresh_venv) / "gaitlab" / "py.typed").is_file()
+
+
+def test_the_example_plugin_passes_mypy_strict_against_the_installed_gaitlab(fresh_venv, outside):
+    """A plugin author's check: mypy --strict (the example's own settings) finds gaitlab installed,
+    reads its annotations, and sees each plugin's ``self.config`` as its settings class."""
+    example = EXAMPLES / "gaitlab-wave"
+    reveal = outside / "reveal.py"
+    reveal.write_text("from gaitlab_wave import WaveGait\nreveal_type(WaveGait().config)\n")
+    mypy = [sys.executable, "-m", "mypy", "--python-executable", venv_python(fresh_venv),
+            "--config-file", str(example / "pyproject.toml"), "--cache-dir", str(outside / ".mypy_cache")]
+    checked = subprocess.run([*mypy, str(example / "src" / "gaitlab_wave")], cwd=outside, capture_output=True,
+                             text=True, timeout=900)
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+    revealed = subprocess.run([*mypy, "--follow-imports=silent", str(reveal)], cwd=outside, capture_output=True,
+                              text=True, timeout=900, env={**os.environ, "MYPYPATH": str(example / "src")})
+    assert 'Revealed type is "gaitlab_wave.WaveConfig"' in revealed.stdout, revealed.stdout + revealed.stderr
 
 
 def test_console_script_lists_builtin_and_example_plugins(fresh_venv, outside):
@@ -87,3 +118,21 @@ def test_out_of_tree_plugin_settings_are_checked(fresh_venv, outside):
     result = run_gaitlab("gait=wave", "gait.lag=3", cwd=outside, python=venv_python(fresh_venv))
     assert result.code == 2
     assert result.stderr.strip() == "gaitlab: error: gait.lag=3.0 is out of range; set gait.lag to a value in [0.0, 1.0]"
+
+
+def test_building_the_project_prints_no_deprecation_warning(tmp_path):
+    """A wheel and an editable install of the project, built as pip builds them for a user (in an
+    isolated build environment with the newest setuptools), say nothing is deprecated."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    pip = [venv_python(venv), "-m", "pip", "--disable-pip-version-check"]
+    source = str(source_copy(tmp_path / "source"))
+    builds = [[*pip, "wheel", "-v", "--no-deps", "-w", str(tmp_path / "wheels"), source],
+              [*pip, "install", "-v", "--no-deps", "-e", source]]
+    for build in builds:
+        out = subprocess.run(build, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stdout + out.stderr
+        deprecated = [line.strip() for line in (out.stdout + out.stderr).splitlines() if "deprecat" in line.lower()]
+        assert not deprecated, f"{' '.join(build[3:5])}: " + "\n".join(deprecated)
+    (wheel,) = (tmp_path / "wheels").glob("gaitlab-*.whl")
+    assert "gaitlab/py.typed" in zipfile.ZipFile(wheel).namelist()

@@ -21,7 +21,7 @@ from gaitlab.recording import read_record
 
 # Trials of 2 s (50 steps x 40 ms), so a Ctrl-C sent when one starts lands inside it even on a
 # loaded machine; no review window, so the operator only answers [ready].
-SLOW = ["optimiser=random", "protocol.steps=50", "protocol.cycles=1", "protocol.rest_s=0",
+SLOW = ["optimiser=random", "limits=clip", "protocol.steps=50", "protocol.cycles=1", "protocol.rest_s=0",
         "protocol.step_period_s=0.04", "console.review_s=0", "robot.backoff_s=0.1"]
 FIRST = "gaitlab: stopping after the trial in flight (Ctrl-C again: rest pose and stop now)"
 REST_POSE = {SerialConfig().servo_map[joint]: angle for joint, angle in SerialConfig().rest_pose_deg.items()}
@@ -91,16 +91,17 @@ def test_one_ctrl_c_finishes_the_trial_in_flight_and_resume_runs_the_rest(board,
     assert done.t > interrupted                      # the trial in flight played to its end
 
     cut = read_record(run / "trials.mcap")
-    assert [t.record.index for t in cut.trials] == [0, 1] and not cut.attempts
+    assert [t.event.number for t in cut.trials] == [1, 2] and not cut.attempts
     assert cut.complete and cut.recommendation is None
-    assert cut.trials[1].record.info["steps_played"] == 50
+    info = cut.trials[1].event.info
+    assert info["steps_played"] + info["skipped_steps"] == 50 and info["skipped_steps"] <= 5
     assert len(official(run / "trials.mcap")["/trial"]) == 2
 
     resume_to_the_end(scripted, run, tmp_path, "trial 3/3")
     whole = read_record(run / "trials.mcap")
-    assert [t.record.index for t in whole.trials] == [0, 1, 2] and not whole.attempts  # none lost, none repeated
-    assert [(t.record.policy, t.record.fitness) for t in whole.trials[:2]] == \
-        [(t.record.policy, t.record.fitness) for t in cut.trials]
+    assert [t.event.number for t in whole.trials] == [1, 2, 3] and not whole.attempts  # none lost, none repeated
+    assert [(t.event.policy, t.event.fitness) for t in whole.trials[:2]] == \
+        [(t.event.policy, t.event.fitness) for t in cut.trials]
     assert whole.complete and whole.recommendation is not None and whole.metadata["resume"]["count"] == "1"
 
 
@@ -124,7 +125,7 @@ def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial
     assert op.finish(timeout=30) == 130
     stopped = time.monotonic()
     errors = op.drain_errors()
-    assert errors[-1] == "gaitlab: stopped by Ctrl-C; every finished trial is in the run's trials.mcap"
+    assert errors[-1] == "gaitlab: stopped by Ctrl-C; every finished trial is in the run's record, and `gaitlab resume RUN` runs the one in flight again"
     assert not [line for line in errors if "Traceback" in line]
     assert stopped - second < 10                     # promptly: not after the 2 s trial, nor a hang
     wire = board.wire_log()
@@ -135,20 +136,25 @@ def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial
     assert len(topics["/trial"]) == 1 and len(topics["/attempt"]) == 1
     cut = read_record(run / "trials.mcap")
     assert cut.complete and cut.recommendation is None
-    assert [t.record.index for t in cut.trials] == [0]
-    assert f"fitness {cut.trials[0].record.fitness:.1f}," in review
-    assert len(cut.trials[0].telemetry.encoder_counts) > 0 and len(cut.trials[0].telemetry.command_t) == 50
-    assert [(a.record.index, a.record.outcome, a.record.action, a.record.reason) for a in cut.attempts] == \
-        [(1, "aborted", "stop", "abandoned by a second Ctrl-C")]
+    assert [t.event.number for t in cut.trials] == [1]
+    assert f"fitness {cut.trials[0].event.fitness:.1f}," in review
+    assert len(cut.trials[0].telemetry.encoder_counts) > 0
+    # Every step played, or skipped after a stall of this shared machine (in stream mode the host
+    # is the clock, and a loaded 2-core machine stalls it for a few steps now and then).
+    info = cut.trials[0].event.info
+    assert len(cut.trials[0].telemetry.command_t) == info["steps_played"] and \
+        info["steps_played"] + info["skipped_steps"] == 50 and info["skipped_steps"] <= 12
+    assert [(a.event.number, a.event.outcome.value, a.event.action.value, a.event.reason) for a in cut.attempts] == \
+        [(2, "aborted", "stop", "abandoned by a second Ctrl-C")]
 
     resumed_at = time.monotonic()
     resume_to_the_end(scripted, run, tmp_path, "trial 2/2 attempt 2")
     done = read_record(run / "trials.mcap")
-    assert [t.record.index for t in done.trials] == [0, 1]                # none lost, none repeated
-    assert (done.trials[0].record.policy, done.trials[0].record.fitness) == \
-        (cut.trials[0].record.policy, cut.trials[0].record.fitness)
-    assert done.trials[1].record.policy == cut.attempts[0].record.policy  # the abandoned trial, run again
-    assert done.trials[1].record.attempt == 2 and len(done.attempts) == 1
+    assert [t.event.number for t in done.trials] == [1, 2]                # none lost, none repeated
+    assert (done.trials[0].event.policy, done.trials[0].event.fitness) == \
+        (cut.trials[0].event.policy, cut.trials[0].event.fitness)
+    assert done.trials[1].event.policy == cut.attempts[0].event.policy  # the abandoned trial, run again
+    assert done.trials[1].event.attempt == 2 and len(done.attempts) == 1
     assert done.complete and done.recommendation is not None and done.metadata["resume"]["count"] == "1"
 
     # The board: told to rest as the run stopped, and it did, with no step of the table after it.

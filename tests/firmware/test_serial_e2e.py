@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-QUICK = ["budget=3", "optimiser=random", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0",
-         "operator=off"]  # unattended: test_operator_e2e.py drives the console
+# Random gaits go past the robot's default limits: clipped to them (limits=clip), not refused.
+QUICK = ["budget=3", "optimiser=random", "limits=clip", "protocol.steps=40", "protocol.cycles=1",
+         "protocol.rest_s=0", "operator=off"]  # unattended: test_operator_e2e.py drives the console
 
 
 def gaitlab(sim, run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
@@ -37,9 +38,11 @@ def test_gaitlab_run_over_the_serial_robot_writes_its_record(sim, tmp_path, mode
     proc = gaitlab(sim, tmp_path / "run", f"robot.mode={mode}", "protocol.step_period_s=0.005")
     assert proc.returncode == 0, proc.stderr[-2000:]
     record = read_record(tmp_path / "run" / "trials.mcap")
-    assert [t["index"] for t in record["/trial"]] == [0, 1, 2]
-    assert all(t["info"]["mode"] == mode and t["info"]["link_faults"] == [] for t in record["/trial"])
-    assert [len(c["angles_deg"][0]) for c in record["/command"]] == [40, 40, 40]
+    assert [t["number"] for t in record["/trial"]] == [1, 2, 3]
+    assert all(t["info"]["mode"] == mode and t["faults"] == [] for t in record["/trial"])
+    # every step played, or skipped after a stall (stream mode: the host is the clock of a shared machine)
+    assert [len(c["angles_deg"][0]) + t["info"].get("skipped_steps", 0)
+            for c, t in zip(record["/command"], record["/trial"])] == [40, 40, 40]
     assert len(record["/encoder"]) == 3
 
 
@@ -63,8 +66,10 @@ def test_firmware_killed_mid_run_loses_nothing(sim, tmp_path):
     finally:
         thread.join()
     assert proc.returncode == 0, proc.stderr[-2000:]
-    trials = read_record(record)["/trial"]
-    assert [t["index"] for t in trials] == [0, 1, 2]
-    faults = [f for t in trials for f in t["info"]["link_faults"]]
-    assert len(faults) >= 1 and faults[0]["recovery"].startswith("reconnect")
-    assert sum(t["info"]["attempts"] for t in trials) == 3 + len(faults)
+    topics = read_record(record)
+    assert [t["number"] for t in topics["/trial"]] == [1, 2, 3]
+    # The board died while the robot moved: a link_fault attempt, recorded, then trial 0 again.
+    failed = topics["/attempt"]
+    assert [(a["number"], a["outcome"]) for a in failed] == [(1, "link_fault")]
+    assert "failed while the robot was moving" in failed[0]["reason"] and "(reconnect after" in failed[0]["reason"]
+    assert topics["/trial"][0]["attempt"] == 2

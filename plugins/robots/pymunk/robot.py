@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -11,26 +11,31 @@ from gaitlab.contracts import JointTable, Motion, Protocol, Robot, Telemetry, co
 from gaitlab.errors import RobotError
 from gaitlab.plugins.robots.pymunk import ground as grounds
 from gaitlab.plugins.robots.pymunk import noise as noises
-from gaitlab.plugins.robots.pymunk.config import LEG_JOINTS, PymunkConfig, check_combination, rest_pose
-from gaitlab.plugins.robots.pymunk.platform import SERVO_SPECS as PLATFORM_SERVOS
-from gaitlab.plugins.robots.pymunk.crawler import SERVO_SPECS as CRAWLER_SERVOS
-from gaitlab.plugins.robots.pymunk.world import CRAWLER, PLATFORM, WORLDS, World
+from gaitlab.plugins.robots.pymunk.config import LEG_JOINTS, PymunkConfig, check_combination, limits, rest_pose
 from gaitlab.settings import check_config
+
+# The physics (pymunk and the robot models) is imported when a robot is made, not when the
+# plugin registers: every gaitlab command registers it, few of them simulate.
+if TYPE_CHECKING:
+    from gaitlab.plugins.robots.pymunk.world import World
 
 #: entropy tag of the ground profiles, so they never share a stream with a trial's noise
 GROUND_TAG = 0x67726F756E64
 
 
-class PymunkRobot(Robot):
+class PymunkRobot(Robot[PymunkConfig]):
     """The report's platform (or its 2D crawler) simulated in pymunk, with per-trial noise.
 
     See :mod:`gaitlab.plugins.robots.pymunk` for the model and its limits.
     """
 
     name = "pymunk"
-    Config = PymunkConfig
+    simulator = True       # trials cost no robot time: the report may play more of them
+    deterministic = True   # noise comes from (seed, trial index) alone
 
     def __init__(self, config: PymunkConfig | None = None, seed: int = 0):
+        from gaitlab.plugins.robots.pymunk.world import WORLDS
+
         super().__init__(config, seed)
         check_config(self.config, "robot")
         check_combination(self.config)
@@ -41,6 +46,15 @@ class PymunkRobot(Robot):
         self.profiles = {side: grounds.profile(self.ground.roughness_m, self._ground_rng(i))
                          for i, side in enumerate(("left", "right"))}
         self.world: World | None = None
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The model's joints: ``left.1 .. right.3`` for the platform, ``leg.1, leg.2`` for the crawler."""
+        return tuple(self.world_cls.names)
+
+    @property
+    def noisy(self) -> bool:
+        return bool(self.config.noise)
 
     def _ground_rng(self, side: int) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence([self.seed, GROUND_TAG, side]))
@@ -127,6 +141,9 @@ class PymunkRobot(Robot):
 
     def motion(self) -> Motion | None:
         """The platform's legs and wheels for the exploit detector (the crawler has no wheels)."""
+        from gaitlab.plugins.robots.pymunk.platform import SERVO_SPECS as PLATFORM_SERVOS
+        from gaitlab.plugins.robots.pymunk.world import PLATFORM
+
         if self.config.model != "platform":
             return None
         g, coxa = PLATFORM, PLATFORM_SERVOS[1]
@@ -137,8 +154,18 @@ class PymunkRobot(Robot):
                       coxa_speed_deg_s=60.0 / coxa.s_per_60deg,
                       mirrored=tuple(self.config.mirror_right and side == "right" for side in legs))
 
+    def joint_limits(self) -> dict[str, tuple[float, float]]:
+        """Each driven joint's safe range (robot.joint_min_deg/joint_max_deg per leg joint): the run
+        clips or refuses tables beyond it, as on the real platform."""
+        per_joint = limits(self.config)
+        return {j: per_joint[int(j.rsplit(".", 1)[1]) - 1] for j in self._driven_joints()}
+
     def describe(self) -> dict[str, Any]:
         """Model facts for the record: geometry, servos, ground, noise and solver settings."""
+        from gaitlab.plugins.robots.pymunk.crawler import SERVO_SPECS as CRAWLER_SERVOS
+        from gaitlab.plugins.robots.pymunk.platform import SERVO_SPECS as PLATFORM_SERVOS
+        from gaitlab.plugins.robots.pymunk.world import CRAWLER, PLATFORM
+
         c = self.config
         platform = c.model == "platform"
         servos = PLATFORM_SERVOS if platform else CRAWLER_SERVOS
