@@ -157,36 +157,17 @@ class OutcomesConfig:
 
 @dataclass
 class ExploitConfig:
-    """The exploit detector (report 9.1.6; :mod:`gaitlab.exploits`). Three checks measure, per
-    wheel, the travel the legs cannot explain: beyond the feet's push in a window (``window_s``,
-    ``coast_s``, ``slack_m``, ``push_factor``), beyond the speed a coasting body keeps
-    (``coast_decel_m_s2``, ``coast_slack_m_s``, ``coast_push_factor``) and beyond the foot's own
-    push while that foot holds its side up (``press_m``, ``lift_press_m``, ``lift_behind_m``).
-    A trial is suspect when a wheel's unexplained travel passes ``share`` of its travel and
-    ``min_m``, or when a wheel turns faster than ``max_speed_factor`` times the fastest push.
-    The defaults were chosen on simulator trials (benchmarks/exploits.py, docs/real-robot.md)."""
+    """The exploit detector (report 9.1.6; :mod:`gaitlab.exploits`). Its push, coast and lift
+    checks measure, per wheel, the travel the commanded feet cannot explain, and a small model
+    trained on simulator trials scores each wheel from them; a trial is suspect when a wheel's
+    score passes ``threshold``, or when a wheel turns faster than ``max_speed_factor`` times the
+    fastest push the servos can make. docs/real-robot.md gives the false-alarm and detection
+    rates at the default, measured by benchmarks/exploits.py on seeds the model never saw."""
 
     enabled: bool = setting(True, help="check each trial's encoder trace for wheel spin")
-    share: float = setting(0.2, low=0.0, high=100.0,
-                           help="a wheel is suspect past this share of its own travel unexplained (and min_m)")
-    min_m: float = setting(0.15, low=0.0, high=100.0,
-                           help="unexplained travel (m) never suspect below this: a good gait's count varies by about as much")
-    servo_lag_s: float = setting(0.075, low=0.0, high=2.0, help="how long after a command the foot is where it was sent")
-    window_s: float = setting(0.5, low=0.05, high=60.0, help="length of the push check's windows")
-    coast_s: float = setting(0.5, low=0.0, high=10.0, help="how long a push may keep the body rolling (push check)")
-    slack_m: float = setting(0.02, low=0.0, high=10.0, help="wheel travel per window allowed beyond the push")
-    push_factor: float = setting(1.0, low=0.1, high=100.0, help="multiplier on the feet's push travel (push check)")
-    coast_decel_m_s2: float = setting(0.6, low=0.01, high=100.0,
-                                      help="the least a coasting body on its wheels slows down (a free wheel slows less)")
-    coast_slack_m_s: float = setting(0.06, low=0.0, high=100.0, help="wheel speed allowed beyond the coast check's bound")
-    coast_push_factor: float = setting(1.5, low=0.1, high=100.0,
-                                       help="multiplier on the feet's push speed (coast check)")
-    press_m: float = setting(0.045, low=0.0, high=1.0,
-                             help="a foot commanded this far below the ground carries its side: its wheel may be up")
-    lift_press_m: float = setting(0.005, low=0.0, high=1.0,
-                                  help="with the foot lift_behind_m behind its hip, this deep a press lifts its wheel")
-    lift_behind_m: float = setting(0.04, low=0.0, high=1.0,
-                                   help="a foot this far behind its hip pressing down lifts its side's wheel")
+    threshold: float = setting(0.5, low=0.0, high=1.0,
+                               help="a wheel whose spin score passes this makes the trial suspect; 0.5 is the "
+                                    "measured operating point, higher flags less")
     max_speed_factor: float = setting(1.5, low=0.1, high=100.0, help="multiplier on the servos' fastest push speed")
 
 

@@ -9,7 +9,7 @@ import pytest
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from gaitlab import composition, outcomes, runner
+from gaitlab import composition, exploits, outcomes, runner
 from gaitlab.events import Action, Outcome
 from gaitlab.operator import Operator, Verdict
 from gaitlab.recording import read_record
@@ -168,9 +168,9 @@ def test_a_trial_cut_between_its_attempts_resumes_with_its_retry_count(tmp_path)
 
 
 def test_a_stop_rule_ends_the_run_resumably(tmp_path):
-    """A detector with no slack fires on the first trial that rolls: suspect=stop stops the run there."""
-    args = ("optimiser=random", "budget=3", "exploits.enabled=true", "exploits.slack_m=0", "exploits.push_factor=0.1",
-            "exploits.share=0", "exploits.min_m=0", "exploits.coast_slack_m_s=100", "outcomes.suspect.then=stop")
+    """A detector at threshold 0 flags the first trial it can check: suspect=stop stops the run there."""
+    args = ("optimiser=random", "budget=3", "exploits.enabled=true", "exploits.threshold=0",
+            "outcomes.suspect.then=stop")
     run = runner.Run(runner.plan(compose_run(*FAST, *args), REGISTRY), tmp_path)
     summary = run.execute()
     record = read_record(tmp_path / "trials.mcap")
@@ -178,7 +178,8 @@ def test_a_stop_rule_ends_the_run_resumably(tmp_path):
     assert summary.recommendation is None and record.recommendation is None and record.complete
     assert summary.stop.exit_code == 2  # a rule's stop is an error a script must see
     assert len(record.trials) == stopped_at - 1 and [a.event.action for a in record.attempts] == [Action.STOP]
-    assert record.attempts[0].event.flags == ["suspect: wheel turned without a push"]
+    checks = (exploits.PUSH, exploits.COAST, exploits.LIFT, exploits.FAST)
+    assert record.attempts[0].event.flags in [[f"suspect: {check}"] for check in checks]
     assert record.attempts[0].event.number == stopped_at
 
 

@@ -115,7 +115,7 @@ def test_another_protocol_is_refused_with_the_fix(outside, logged):
 def test_the_log_alone_reproduces_the_run_with_its_rules_detector_and_retests(outside):
     """``robot=replay robot.log=RUN/trials.mcap`` and nothing else: the log's gait, optimiser, budget,
     seed, fitness, outcome rules and detector settings, so every decision comes out the same."""
-    rules = ("exploits.slack_m=0.02", "exploits.push_factor=0.6", "outcomes.suspect.penalty=-5",
+    rules = ("exploits.threshold=0.0001", "outcomes.suspect.penalty=-5",
              "outcomes.suspect.retries=1", "retest.top=1", "retest.repeats=2")
     original_run = run_gaitlab("budget=8", "seed=4", "optimiser=hillclimb", "gait=osc", *SHORT, *rules,
                                "hydra.run.dir=orig", cwd=outside)

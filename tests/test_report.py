@@ -84,7 +84,7 @@ def test_a_run_with_penalised_and_refused_trials_reports_what_was_told(outside):
 
     registry = Registry.load()
     cfg = compose_run(*FAST, "optimiser=random", "budget=8", "seed=2", "exploits.enabled=true", "limits=refuse",
-                      "exploits.slack_m=0", "exploits.push_factor=0.2", "outcomes.suspect.penalty=-5")
+                      "exploits.threshold=0.0002", "outcomes.suspect.penalty=-5")
     run = runner.Run(runner.plan(cfg, registry), outside / "run")
     run.robot.joint_limits = lambda: {"left.1": (20.0, 160.0)}  # some random tables go past it
     run.execute()
