@@ -157,15 +157,17 @@ class OutcomesConfig:
 
 @dataclass
 class ExploitConfig:
-    """The exploit detector (report 9.1.6; :mod:`gaitlab.exploits`): a wheel may not count more
-    than the feet pushed the body, give or take ``slack_m``, nor faster than ``max_speed_factor``
-    times the fastest push the servos can make."""
+    """The exploit detector (report 9.1.6; :mod:`gaitlab.exploits`). Its push, coast and lift
+    checks measure, per wheel, the travel the commanded feet cannot explain, and a small model
+    trained on simulator trials scores each wheel from them; a trial is suspect when a wheel's
+    score passes ``threshold``, or when a wheel turns faster than ``max_speed_factor`` times the
+    fastest push the servos can make. docs/real-robot.md gives the false-alarm and detection
+    rates at the default, measured by benchmarks/exploits.py on seeds the model never saw."""
 
     enabled: bool = setting(True, help="check each trial's encoder trace for wheel spin")
-    window_s: float = setting(0.5, low=0.05, high=60.0, help="length of the windows the trace is checked over")
-    coast_s: float = setting(0.3, low=0.0, high=10.0, help="how long a push may keep the body rolling")
-    slack_m: float = setting(0.06, low=0.0, high=10.0, help="wheel travel per window allowed beyond the push")
-    push_factor: float = setting(1.0, low=0.1, high=100.0, help="multiplier on the feet's push travel")
+    threshold: float = setting(0.5, low=0.0, high=1.0,
+                               help="a wheel whose spin score passes this makes the trial suspect; 0.5 is the "
+                                    "measured operating point, higher flags less")
     max_speed_factor: float = setting(1.5, low=0.1, high=100.0, help="multiplier on the servos' fastest push speed")
 
 

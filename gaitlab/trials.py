@@ -190,8 +190,7 @@ class TrialExecutor:
         if not config.enabled:
             return Outcome.OK, Stage.MEASURED, "", []
         # asked each time: a robot may know its geometry only once connected (a replay reads it from its log)
-        finding = exploits.check_trial(telemetry, self.robot.motion(), config.window_s, config.coast_s, config.slack_m,
-                                       config.push_factor, config.max_speed_factor)
+        finding = exploits.check_trial(telemetry, self.robot.motion(), config)
         if finding is None:
             return Outcome.OK, Stage.MEASURED, "", []
         return Outcome.SUSPECT, Stage.DETECTOR, finding.reason(), [f"suspect: {finding.check}"]
