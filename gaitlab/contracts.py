@@ -18,6 +18,7 @@ import abc
 import dataclasses
 from dataclasses import dataclass, field
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
@@ -426,6 +427,14 @@ class Robot(Plugin[ConfigT], abc.ABC):
     def joint_limits(self) -> dict[str, tuple[float, float]]:
         """Per joint, the lowest and highest angle (degrees) the robot accepts; checked on the host."""
         return {}
+
+    def animate(self, telemetry: Telemetry, path: Path, title: str) -> str:
+        """Draw one of this robot's trials as an animated GIF at ``path`` with the robot's own
+        renderer (a simulator may have one) and say how, e.g. ``drawn by MuJoCo (egl)``; '' when
+        it has none, and ``gaitlab report`` draws its side-view schematic from the recorded pose.
+        Raise RobotError to say why it cannot draw here (no OpenGL): the report notes it and
+        draws the schematic."""
+        return ""
 
     def button(self) -> bool | None:
         """Whether the robot's ready button is pressed (None: it has no button)."""

@@ -7,9 +7,11 @@ One run (a folder with ``trials.mcap``):
   whose measured fitness differs from what was told (penalised, e.g. a wheel-spin exploit) is
   marked at its measured value, and refused or unmeasured trials are marked on the axis;
 - ``joints.png``: one cycle of the recommended gait's joint angles;
-- ``walk.gif``: a side view of the recommended gait walking. On a simulator robot (one that
-  declares ``simulator``) it is played once on the run's own robot; otherwise it is drawn from
-  the recorded pose of the best told trial, when the robot records one;
+- ``walk.gif``: the recommended gait walking. On a simulator robot (one that declares
+  ``simulator``) it is played once on the run's own robot; otherwise it is the best told trial
+  as recorded. A robot with a renderer of its own draws it (``Robot.animate``: MuJoCo's, for
+  ``robot=mujoco``); otherwise, or when that renderer cannot run here, it is a side-view
+  schematic drawn from the trial's recorded pose, when the robot records one;
 - ``report.md``: the run's plugins, budget, best trial, flagged trials and recommendation.
 
 A multirun (a folder of job folders, e.g. ``multirun/DATE/TIME``):
@@ -42,7 +44,7 @@ import numpy as np
 from gaitlab import composition
 from gaitlab.composition import RunPlan
 from gaitlab.contracts import Motion, Telemetry
-from gaitlab.errors import ConfigError
+from gaitlab.errors import ConfigError, RobotError
 from gaitlab.events import Action, Outcome, TrialEvent
 from gaitlab.recording import Record
 from gaitlab.registry import Registry
@@ -230,33 +232,52 @@ def joints_figure(run: Loaded, path: Path) -> Path:
 
 
 def walk_animation(run: Loaded, out: Path) -> tuple[Path | None, str]:
-    """The recommended gait walking, drawn as a side view (or why there is no picture)."""
+    """The recommended gait walking: drawn by the robot's own renderer if it has one (a simulator
+    may), else as a side-view schematic (or why there is no picture)."""
     robot = run.plugins.robot
     motion = robot.motion()
     if motion is None or not motion.legs:
         return None, f"no walk picture: robot {run.name('robot')} declares no leg geometry (motion)"
-    telemetry, what = _walk_telemetry(run, out)
+    telemetry, what, player = _walk_telemetry(run, out)
     if telemetry is None:
         return None, what
+    title = f"{what} ({run.name('gait')} gait)"
+    picture, note = _rendered(player, telemetry, out / "walk.gif", title)
+    if picture is not None:
+        return picture, note
     if "pose" not in telemetry.signals or not {"x_m", "y_m", "pitch_deg"} <= set(telemetry.signals["pose"].columns):
         return None, f"no walk picture: robot {run.name('robot')} records no pose (x_m, y_m, pitch_deg)"
-    return _animate(telemetry, motion, out / "walk.gif", f"{what} ({run.name('gait')} gait, side view)"), ""
+    return _animate(telemetry, motion, out / "walk.gif", f"{title[:-1]}, side view)"), note
 
 
-def _walk_telemetry(run: Loaded, out: Path) -> tuple[Telemetry | None, str]:
-    """Telemetry to draw: the recommendation played once on a simulator, else the best recorded trial."""
+def _rendered(robot: Any, telemetry: Telemetry, path: Path, title: str) -> tuple[Path | None, str]:
+    """The robot's own picture of the trial (``Robot.animate``), or None and why not."""
+    try:
+        how = robot.animate(telemetry, path, title)
+    except RobotError as exc:
+        return None, f"walk picture drawn as a schematic: {exc}"
+    return (path, f"walk picture {how}") if how else (None, "")
+
+
+def _walk_telemetry(run: Loaded, out: Path) -> tuple[Telemetry | None, str, Any]:
+    """Telemetry to draw and the robot that measured it: the recommendation played once on a
+    simulator, else the best recorded trial."""
     if run.plugins.robot.simulator:
         cfg = composition.config_from_yaml(run.record.config_yaml, run.registry, [f"seed={JUDGE_SEED}"])
         plan = composition.plan(cfg, run.registry)
-        played = Run(plan, out / "walk").play(run.recommended(), 1, {"source": str(run.path)})
+        player = Run(plan, out / "walk")
+        played = player.play(run.recommended(), 1, {"source": str(run.path)})
         if played and played[0].event.measured:
-            return played[0].telemetry, "the recommendation on the run's simulator"
-        return None, "no walk picture: the recommendation was not measured on the simulator"
+            what = "the recommendation on the run's simulator"
+            if played[0].event.outcome is Outcome.TOPPLED:
+                what += f", {played[0].event.reason.split(';')[0]}"
+            return played[0].telemetry, what, player.robot
+        return None, "no walk picture: the recommendation was not measured on the simulator", None
     best = best_told(run.events)
     recorded = {t.event.number: t.telemetry for t in run.record.trials}
     if best is None or best.number not in recorded:
-        return None, "no walk picture: no trial was told as measured"
-    return recorded[best.number], f"trial {best.number}, the best told, as recorded"
+        return None, "no walk picture: no trial was told as measured", None
+    return recorded[best.number], f"trial {best.number}, the best told, as recorded", run.plugins.robot
 
 
 def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Path:
