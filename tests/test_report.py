@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import re
+from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from PIL import Image
 
@@ -103,3 +106,39 @@ def test_a_run_with_penalised_and_refused_trials_reports_what_was_told(outside):
     again = run_gaitlab("report", "run", "--no-gif", cwd=outside)
     assert again.code == 2 and "already holds a report; give --force" in again.stderr
     assert run_gaitlab("report", "run", "--no-gif", "--force", cwd=outside).code == 0
+
+
+MUJOCO_SHORT = ("robot=mujoco", "optimiser=random", "budget=2", "protocol.steps=20", "protocol.cycles=1",
+                "protocol.rest_s=0.1", "hydra.run.dir=run")
+
+
+@pytest.fixture(scope="module")
+def mujoco_run(tmp_path_factory) -> Path:
+    """One short run on robot=mujoco, reported on by the tests below (each into its own folder)."""
+    folder = tmp_path_factory.mktemp("mujoco")
+    assert run_gaitlab(*MUJOCO_SHORT, cwd=folder).code == 0
+    return folder / "run"
+
+
+def _gl_here() -> bool:
+    from gaitlab.plugins.robots.mujoco.engine import headless_backend
+
+    return bool(headless_backend() or os.environ.get("MUJOCO_GL", "").lower() in ("egl", "osmesa", "glfw"))
+
+
+@pytest.mark.skipif(not _gl_here(), reason="no OpenGL library here (scripts/test installs Debian's EGL and OSMesa)")
+def test_a_mujoco_runs_walk_is_drawn_by_mujocos_renderer(mujoco_run, tmp_path):
+    result = run_gaitlab("report", str(mujoco_run), "--out", "drawn", cwd=tmp_path)
+    assert result.code == 0, result.stderr
+    with Image.open(tmp_path / "drawn" / "walk.gif") as gif:
+        assert gif.format == "GIF" and gif.size == (480, 300) and gif.n_frames == 21  # every sample of the 0.5 s trial
+    assert "walk picture drawn by MuJoCo's renderer" in (tmp_path / "drawn" / "report.md").read_text()
+
+
+def test_without_opengl_a_mujoco_runs_walk_is_the_schematic(mujoco_run, tmp_path):
+    result = run_gaitlab("report", str(mujoco_run), "--out", "schematic", cwd=tmp_path, env={"MUJOCO_GL": "disable"})
+    assert result.code == 0, result.stderr
+    with Image.open(tmp_path / "schematic" / "walk.gif") as gif:
+        assert gif.format == "GIF" and gif.size != (480, 300)  # matplotlib's side view
+    markdown = (tmp_path / "schematic" / "report.md").read_text()
+    assert "walk picture drawn as a schematic: MuJoCo cannot render here (MUJOCO_GL=disable" in markdown

@@ -27,8 +27,6 @@ IMU_TAG = 0x696D75
 #: bandwidth of its default filter, about 260 Hz)
 IMU_ACCEL_SD_MG = 8.0
 IMU_GYRO_SD_DPS = 0.1
-#: frames of a walk picture (60 at 15 frames a second: 4 s)
-GIF_FRAMES = 60
 
 
 class MujocoRobot(Robot):
@@ -42,6 +40,7 @@ class MujocoRobot(Robot):
     joints = JOINTS
     simulator = True       # trials cost no robot time: the report may play more of them
     deterministic = True   # noise comes from (seed, trial index) alone
+    gif_frames = 60        # frames of a walk picture at most (4 s at 15 frames a second)
 
     def __init__(self, config: MujocoConfig | None = None, seed: int = 0):
         super().__init__(config, seed)
@@ -106,7 +105,7 @@ class MujocoRobot(Robot):
 
     def animate(self, telemetry: Telemetry, path: Path, title: str) -> str:
         """The trial drawn by MuJoCo's renderer: played again from its commands and trial index
-        (the same trial: the robot is deterministic), GIF_FRAMES frames spread over it."""
+        (the same trial: the robot is deterministic), up to ``gif_frames`` frames spread over it."""
         from gaitlab.plugins.robots.mujoco import render
 
         info = telemetry.info
@@ -120,7 +119,7 @@ class MujocoRobot(Robot):
             raise RobotError(f"playing the trial again gave encoder counts {again.final_counts}, not the recorded "
                              f"{telemetry.final_counts} (another robot config or seed?)")
         model = self.platform.model
-        images = render.frames(model, played.rows[:, 1:1 + model.nq], GIF_FRAMES)
+        images = render.frames(model, played.rows[:, 1:1 + model.nq], min(self.gif_frames, len(played.rows)))
         times = np.linspace(0.0, again.encoder_t[-1], len(images))
         render.save_gif(images, times, path, title)
         return f"drawn by MuJoCo's renderer ({render.backend()})"
