@@ -1,11 +1,13 @@
-"""How fast the pymunk robot simulates: simulated seconds per wall second for a full trial.
+"""How fast the simulators run: simulated seconds per wall second for a full trial.
 
 A full trial is the default protocol's 15 s gait (200 steps x 0.025 s x 3 cycles) followed by
 the runner's 3 s rest, 18 s in all, timed on one core. Each row is the median over a few
 trials of a walking two-leg table (one stride a table: joint 1 swings +-60 degrees, joint 2
-lifts in quadrature; trials differ only in their noise).
+lifts in quadrature; trials differ only in their noise). The rows take turns, trial by trial,
+so a machine busy with other work slows every row alike. ``robot=mujoco`` rows also give the
+share of the time spent inside MuJoCo's stepping (the rest is placing the robot and the telemetry).
 
-    python benchmarks/sim_speed.py [--trials N]
+    python benchmarks/sim_speed.py [--trials N] [--engines pymunk mujoco]
     python benchmarks/sim_speed.py --realism [--random N]   # how the model walks (see below)
     python benchmarks/sim_speed.py --crawler                 # report Figure 3 check (~2 min)
 
@@ -29,10 +31,13 @@ from gaitlab.contracts import JointTable, Protocol
 from gaitlab.plugins.robots.pymunk import PymunkRobot
 from gaitlab.plugins.robots.pymunk.reference import walk_table
 
-CASES = [  # (model, ground, noise)
-    ("platform", "flat", False), ("platform", "flat", True),
-    ("platform", "grass", False), ("platform", "grass", True),
-    ("crawler", "flat", True),
+CASES = [  # (engine, model, ground, noise)
+    ("pymunk", "platform", "flat", False), ("pymunk", "platform", "flat", True),
+    ("pymunk", "platform", "grass", False), ("pymunk", "platform", "grass", True),
+    ("pymunk", "crawler", "flat", True),
+    ("mujoco", "platform", "flat", False), ("mujoco", "platform", "flat", True),
+    ("mujoco", "platform", "grass", False), ("mujoco", "platform", "grass", True),
+    ("mujoco", "platform", "slope", True),
 ]
 
 
@@ -50,19 +55,57 @@ def table(model: str) -> tuple[JointTable, Protocol]:
     return JointTable(np.stack(cols, axis=1), joints), Protocol()
 
 
-def time_trials(model: str, ground: str, noise: bool, trials: int) -> tuple[float, float]:
-    """Median wall and CPU seconds of one trial plus its rest."""
-    robot = PymunkRobot(PymunkRobot.Config(model=model, ground=ground, noise=noise), seed=1)
+def make_robot(engine: str, model: str, ground: str, noise: bool):
+    """A connected robot of one benchmark row."""
+    if engine == "mujoco":
+        from gaitlab.plugins.robots.mujoco import MujocoRobot
+
+        robot = MujocoRobot(MujocoRobot.Config(ground=ground, noise=noise), seed=1)
+    else:
+        robot = PymunkRobot(PymunkRobot.Config(model=model, ground=ground, noise=noise), seed=1)
     robot.connect()
+    return robot
+
+
+def time_trial(robot, model: str, index: int) -> tuple[float, float, float]:
+    """Wall and CPU seconds of one trial plus its rest, and the wall seconds inside mj_step (mujoco)."""
     tab, protocol = table(model)
-    wall, cpu = [], []
-    for i in range(trials):
-        w0, c0 = time.perf_counter(), time.process_time()
-        robot.run_trial(tab, protocol, i)
-        robot.rest(protocol.rest_s)
-        wall.append(time.perf_counter() - w0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
+    stepping = _StepTimer(robot)
+    w0, c0 = time.perf_counter(), time.process_time()
+    robot.run_trial(tab, protocol, index)
+    robot.rest(protocol.rest_s)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    return wall, cpu, stepping.stop()
+
+
+class _StepTimer:
+    """Times the calls that run MuJoCo's physics for one robot (nothing for other robots): the
+    trial's rollout and the settling and resting steps."""
+
+    def __init__(self, robot):
+        self.spent, self.originals = 0.0, {}
+        if robot.name != "mujoco":
+            return
+        from gaitlab.plugins.robots.mujoco.world import Placement
+
+        self.placement = Placement
+        for name in ("play", "step"):
+            self.originals[name] = getattr(Placement, name)
+            setattr(Placement, name, self._timed(self.originals[name]))
+
+    def _timed(self, method):
+        def timed(*args):
+            start = time.perf_counter()
+            try:
+                return method(*args)
+            finally:
+                self.spent += time.perf_counter() - start
+        return timed
+
+    def stop(self) -> float:
+        for name, method in self.originals.items():
+            setattr(self.placement, name, method)
+        return self.spent
 
 
 JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
@@ -152,6 +195,8 @@ def main() -> None:
     parser.add_argument("--realism", action="store_true", help="walking, landscape, noise and exploit figures")
     parser.add_argument("--random", type=int, default=200, help="random policies per gait for --realism")
     parser.add_argument("--crawler", action="store_true", help="hill-climb the crawler (report Figure 3)")
+    parser.add_argument("--engines", nargs="+", default=["pymunk", "mujoco"], choices=["pymunk", "mujoco"],
+                        help="which simulators' rows to time")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
@@ -161,11 +206,20 @@ def main() -> None:
         if args.crawler:
             crawler_figure3()
         return
-    print(f"{'model':9} {'ground':6} {'noise':5} {'sim s':>6} {'wall ms':>8} {'x real time':>11} {'cpu ms':>7}")
-    for model, ground, noise in CASES:
+    cases = [case for case in CASES if case[0] in args.engines]
+    robots = [make_robot(*case) for case in cases]
+    times: list[list[tuple[float, float, float]]] = [[] for _ in cases]
+    for i in range(args.trials):   # round robin: every row meets the same load
+        for k, (case, robot) in enumerate(zip(cases, robots)):
+            times[k].append(time_trial(robot, case[1], i))
+    print("| engine | model | ground | noise | sim s | wall ms | x real time | CPU ms | in MuJoCo |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    for (engine, model, ground, noise), measured in zip(cases, times):
         sim_s = table(model)[1].trial_s
-        wall, cpu = time_trials(model, ground, noise, args.trials)
-        print(f"{model:9} {ground:6} {str(noise):5} {sim_s:6.1f} {wall * 1e3:8.1f} {sim_s / wall:11.0f} {cpu * 1e3:7.1f}")
+        wall, cpu, stepping = (statistics.median(column) for column in zip(*measured))
+        share = f"{100 * stepping / wall:.0f}%" if engine == "mujoco" else "-"
+        print(f"| {engine} | {model} | {ground} | {'on' if noise else 'off'} | {sim_s:.1f} | {wall * 1e3:.1f} | "
+              f"{sim_s / wall:.0f} | {cpu * 1e3:.1f} | {share} |")
 
 
 if __name__ == "__main__":

@@ -148,6 +148,15 @@ def test_walking_gait_walks_forward_and_its_reverse_walks_back():
     assert back.info["distance_m"] < -0.5 and fitness(back.final_counts) < -700
 
 
+def test_the_power_cable_pulls_the_robot_back():
+    """With its legs up the robot stands on its wheels and caster: a pull stronger than their
+    rolling resistance (about 0.6 N, mostly the small caster's) rolls it back."""
+    legs_up = JointTable(np.tile([90.0, 150.0, 90.0], (200, 2)), JOINTS)
+    tel = robot(noise_cable_n=3.0).run_trial(legs_up, PROTOCOL, 0)
+    assert tel.info["noise"]["cable_n"] > 1.0 and tel.info["distance_m"] < -0.1
+    assert robot(noise=False).run_trial(legs_up, PROTOCOL, 0).info["distance_m"] == pytest.approx(0.0, abs=0.01)
+
+
 def test_still_table_does_not_move():
     tel = robot().run_trial(STILL, PROTOCOL, 0)
     assert np.abs(tel.final_counts).max() < 20 and abs(tel.info["distance_m"]) < 0.02

@@ -108,8 +108,10 @@ def mjcf(config: MujocoConfig, ground: GroundSpec, surface: Surface) -> str:
     return "\n".join([
         '<mujoco model="gaitlab platform">',
         '  <compiler angle="radian" autolimits="true"/>',
-        # elliptic friction cones: the exact Coulomb cone (a pyramid's corners grip harder sideways)
-        f'  <option timestep="{timestep!r}" integrator="implicitfast" cone="elliptic">',
+        # elliptic friction cones: the exact Coulomb cone (a pyramid's corners grip harder sideways);
+        # Euler integrates joint damping (the servos' back-EMF) implicitly, all the implicit part
+        # this model needs (no force depends on velocity otherwise)
+        f'  <option timestep="{timestep!r}" integrator="Euler" cone="elliptic">',
         '    <flag island="disable"/>',   # one small tree: finding islands costs more than it saves
         '  </option>',
         _visual(), _assets(surface),

@@ -263,44 +263,36 @@ class Played:
 
 def _play(placement: Placement, ctrl: np.ndarray, step_period_s: float, hz: int, frames: tuple[int, int],
           topple_deg: float) -> Played:
-    """Step through ``ctrl`` (one row a command); sample at each command's start and at the end.
+    """Play ``ctrl`` (one row a command) and sample the state as each command starts and at the end.
 
     A servo takes the latest command at its next PWM frame (every ``frame_steps`` physics steps,
-    offset by ``phase``), as a real servo does, so a command waits up to one frame. The chassis'
-    tilt is checked at every sample; past ``topple_deg`` the trial ends there.
+    offset by ``phase``), as a real servo does, so a command waits up to one frame. The whole
+    trial runs inside MuJoCo (one rollout, no Python per step); the chassis' tilt is then checked
+    at every sample, and a trial that tipped past ``topple_deg`` ends at that sample.
     """
-    from gaitlab.plugins.robots.mujoco.world import tilt_deg, unit_up
+    from gaitlab.plugins.robots.mujoco.world import tilt_deg
 
     starts = np.ceil(np.arange(len(ctrl)) * step_period_s * hz - 1e-9).astype(int)
     total = int(math.ceil(len(ctrl) * step_period_s * hz - 1e-9))
-    events = _events(starts, total, *frames)
-    rows = np.empty((sum(row < 0 for _, row in events) + 1, placement.width))
-    up, limit = unit_up(), math.cos(math.radians(topple_deg))
-    pos, n, lowest = 0, 0, 1.0
-    for at, row in events:
-        placement.step(at - pos)
-        pos = at
-        if row >= 0:
-            placement.command(ctrl[row])
-            continue
-        placement.sample(rows[n])
-        n += 1
-        cos = placement.tilt_cos(up)
-        lowest = min(lowest, cos)
-        if cos < limit:
-            played = int(np.searchsorted(starts, at, side="left"))
-            return Played(rows[:n], played, float(rows[n - 1, 0]), tilt_deg(cos), tilt_deg(lowest))
-    placement.step(total - pos)
-    placement.sample(rows[n])
-    lowest = min(lowest, placement.tilt_cos(up))
-    return Played(rows, len(ctrl), None, 0.0, tilt_deg(lowest))
+    at = np.append(np.unique(starts), total)
+    rows = placement.play(servo_schedule(ctrl, starts, total, *frames, placement.data.ctrl.copy()), at)
+    cos = placement.tilt_cos(rows)
+    lowest = np.minimum.accumulate(cos)
+    over = np.flatnonzero(cos < math.cos(math.radians(topple_deg)))
+    if len(over) == 0:
+        return Played(rows, len(ctrl), None, 0.0, tilt_deg(float(lowest[-1])))
+    end = int(over[0])
+    played = int(np.searchsorted(starts, at[end], side="left"))
+    return Played(rows[:end + 1], played, float(rows[end, 0]), tilt_deg(float(cos[end])), tilt_deg(float(lowest[end])))
 
 
-def _events(starts: np.ndarray, total: int, phase: int, frame_steps: int) -> list[tuple[int, int]]:
-    """(physics step, row) in order: row -1 samples the state as a command starts, row >= 0 hands
-    that command to the servos at a PWM frame (only the first frame after it starts)."""
-    sample_at = [(int(at), -1) for at in np.unique(starts)]
+def servo_schedule(ctrl: np.ndarray, starts: np.ndarray, total: int, phase: int, frame_steps: int,
+                   before: np.ndarray) -> np.ndarray:
+    """The target each servo holds at each physics step (total, nu): at every PWM frame it takes the
+    command that started last, and holds it to the next frame; ``before`` until the first frame."""
     frame_at = np.arange(phase, total, frame_steps)
-    latest = np.searchsorted(starts, frame_at, side="right") - 1
-    new = (latest >= 0) & np.concatenate([[True], latest[1:] != latest[:-1]])
-    return sorted(sample_at + [(int(at), int(row)) for at, row in zip(frame_at[new], latest[new])])
+    taken = np.full(total, -1)
+    taken[frame_at] = np.searchsorted(starts, frame_at, side="right") - 1
+    since = np.maximum.accumulate(np.where(taken >= 0, np.arange(total), -1))
+    held = np.where(since >= 0, taken[np.maximum(since, 0)], -1)
+    return np.where(held[:, None] >= 0, ctrl[np.maximum(held, 0)], before[None, :])

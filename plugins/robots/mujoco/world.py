@@ -14,7 +14,7 @@ import numpy as np
 
 from gaitlab.plugins.robots.mujoco import ground as grounds
 from gaitlab.plugins.robots.mujoco.engine import load
-from gaitlab.plugins.robots.mujoco.config import JOINTS, SIDES, MujocoConfig, fitted, rest_pose, slope
+from gaitlab.plugins.robots.mujoco.config import JOINTS, SIDES, MujocoConfig, rest_pose, slope
 from gaitlab.plugins.robots.mujoco.model import (PLATFORM, Surface, ground_quat, mjcf, servo_terms)
 from gaitlab.plugins.robots.pymunk.leg import LEG_SERVOS
 from gaitlab.plugins.robots.pymunk.noise import TrialNoise
@@ -142,43 +142,53 @@ class Platform:
 
 
 class Placement:
-    """One trial's state: steps the physics and reads the raw state cheaply."""
+    """One trial's state: steps the physics and samples it."""
 
     def __init__(self, model, data):
+        from mujoco import rollout
+
         self.model, self.data = model, data
-        self._step = mujoco.mj_step
-        nq, nv = model.nq, model.nv
-        self._parts = ((slice(1, 1 + nq), data.qpos), (slice(1 + nq, 1 + nq + nv), data.qvel),
-                       (slice(1 + nq + nv, None), data.sensordata))
-        self.width = 1 + nq + nv + model.nsensordata
+        self._rollout, self._spec = rollout.rollout, mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self._inputs = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+        self.width = mujoco.mj_stateSize(model, self._spec)
+        assert self.width == 1 + model.nq + model.nv, "the platform's physics state is time, qpos and qvel"
 
     def step(self, steps: int) -> None:
         if steps > 0:
-            self._step(self.model, self.data, steps)
+            mujoco.mj_step(self.model, self.data, steps)
 
     def command(self, ctrl: np.ndarray) -> None:
         self.data.ctrl[:] = ctrl
 
-    def sample(self, row: np.ndarray) -> None:
-        """Write time, qpos, qvel and the sensors into ``row`` (``width`` long)."""
-        row[0] = self.data.time
-        for part, values in self._parts:
-            row[part] = values
+    def state(self) -> np.ndarray:
+        state = np.empty(self.width)
+        mujoco.mj_getState(self.model, self.data, state, self._spec)
+        return state
 
-    def tilt_cos(self, up: tuple[float, float, float]) -> float:
-        """Cosine of the chassis' tilt from ``up`` (the unit vector against gravity)."""
-        w, x, y, z = self.data.qpos[3:7].tolist()
-        return up[0] * 2 * (x * z + w * y) + up[1] * 2 * (y * z - w * x) + up[2] * (1 - 2 * (x * x + y * y))
+    def play(self, ctrl: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """Run ``len(ctrl)`` steps with the servo targets ``ctrl[k]`` at step k, inside MuJoCo; the
+        rows (time, qpos, qvel, sensors) after ``at`` steps (0: before the first). The data is left
+        at the final state."""
+        first, warm, sensed = self.state(), self.data.qacc_warmstart.copy(), self.data.sensordata.copy()
+        # the cable's pull is an applied force: handed to the rollout with the servo targets, every step
+        pull = np.broadcast_to(self.data.xfrc_applied.ravel(), (len(ctrl), self.data.xfrc_applied.size))
+        states, sensors = self._rollout(self.model, self.data, first[None], np.hstack([ctrl, pull])[None],
+                                        control_spec=self._inputs, initial_warmstart=warm[None])
+        states, sensors = states[0], sensors[0]
+        rows = np.empty((len(at), self.width + self.model.nsensordata))
+        after = np.maximum(at - 1, 0)
+        rows[:, :self.width] = states[after]
+        rows[:, self.width:] = sensors[after]
+        if at[0] == 0:  # the first sample is the state before any step, as the placement left it
+            rows[0] = np.concatenate([first, sensed])
+        mujoco.mj_setState(self.model, self.data, states[-1], self._spec)
+        self.data.ctrl[:] = ctrl[-1]
+        return rows
 
-
-def fitted_joints(config: MujocoConfig) -> tuple[str, ...]:
-    """The joints of the fitted legs, in table order."""
-    return tuple(j for j in JOINTS if fitted(config, j.split(".")[0]))
-
-
-def unit_up() -> tuple[float, float, float]:
-    """Straight up, against gravity (the world's z: a slope tilts the ground, not gravity)."""
-    return (0.0, 0.0, 1.0)
+    def tilt_cos(self, rows: np.ndarray) -> np.ndarray:
+        """Cosine of the chassis' tilt from upright (the world's z: a slope tilts the ground, not gravity)."""
+        x, y = rows[:, 5], rows[:, 6]  # the root quaternion (w, x, y, z) follows time and position
+        return 1 - 2 * (x * x + y * y)
 
 
 def tilt_deg(cos_tilt: float) -> float:
