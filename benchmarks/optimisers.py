@@ -4,9 +4,10 @@
     python benchmarks/optimisers.py --quick          # 4 seeds, small ceiling run: a smoke test
     python benchmarks/optimisers.py --json out.json  # also keep every run
     python benchmarks/optimisers.py --report a.json b.json   # merge saved runs, print the tables
+    python benchmarks/optimisers.py --robot mujoco   # the same task and judge on the 3D simulator
 
-Task: the built-in simulator (``robot=pymunk``, default config and noise), fitness ``encoder``,
-the default protocol, ``--budget`` trials per run. Every optimiser sees the same seeds: run seed
+Task: a built-in simulator (``--robot pymunk``, the default, or ``--robot mujoco``; default config
+and noise), fitness ``encoder``, the default protocol, ``--budget`` trials per run. Every optimiser sees the same seeds: run seed
 ``s`` seeds the optimiser and the robot, so trial ``i`` of every optimiser meets the same noise.
 
 Score of a run: the TRUE fitness of its recommended policy, so a lucky trial does not count:
@@ -70,15 +71,15 @@ class Task:
     and decided on by the default outcome rules (a suspect trial is told its penalty). The optimiser
     is told what a ``gaitlab`` run would tell it; the judge scores the table as played."""
 
-    def __init__(self, gait: str, seed: int, repeats: int = JUDGE_REPEATS):
+    def __init__(self, gait: str, seed: int, repeats: int = JUDGE_REPEATS, robot: str = "pymunk"):
         from gaitlab.contracts import Protocol
         from gaitlab.registry import Registry
         from gaitlab.settings import RunConfig
 
         registry = Registry.load()
-        if "pymunk" not in registry.names("robot"):
-            raise SystemExit(f"robot 'pymunk' is not installed ({'; '.join(registry.failures)})")
-        robot_cls = registry.get("robot", "pymunk").cls
+        if robot not in registry.names("robot"):
+            raise SystemExit(f"robot {robot!r} is not installed ({'; '.join(registry.failures)})")
+        robot_cls = registry.get("robot", robot).cls
         self.gait = registry.get("gait", gait).cls()
         self.fitness = registry.get("fitness", "encoder").cls()
         self.protocol = Protocol()
@@ -129,7 +130,7 @@ def versions() -> str:
     from importlib import metadata
 
     found = []
-    for name in ("gaitlab", "optuna", "cmaes", "torch", "cma", "scikit-learn", "pymunk"):
+    for name in ("gaitlab", "optuna", "cmaes", "torch", "cma", "scikit-learn", "pymunk", "mujoco"):
         try:
             found.append(f"{name} {metadata.version(name)}")
         except metadata.PackageNotFoundError:
@@ -215,10 +216,10 @@ class Peer:
         return np.clip(np.array([params[k] for k in self.dists]), 0.0, 1.0)
 
 
-def run(job: tuple[str, str, int, int, dict, int, int]) -> dict:
+def run(job: tuple[str, str, int, int, dict, int, int, str]) -> dict:
     """One optimiser, one gait, one seed: ``budget`` noisy trials, then the true score."""
-    name, gait, seed, budget, overrides, repeats, evaluated = job
-    task = Task(gait, seed, repeats)
+    name, gait, seed, budget, overrides, repeats, evaluated, robot = job
+    task = Task(gait, seed, repeats, robot)
     opt = Peer(name, task.gait.space, seed) if name in PEERS else Ours(name, task.gait.space, seed, overrides)
     spent, trials = 0.0, []
     for i in range(budget):
@@ -258,14 +259,14 @@ def _long_bayes(task: Task, gait: str, seed: int, budget: int) -> dict:
             "noise_off": task.noise_off_fitness(policy)}
 
 
-def ceiling(job: tuple[str, str, int, int, int]) -> dict:
+def ceiling(job: tuple[str, str, int, int, int, str]) -> dict:
     """A long CMA-ES run (pycma, restarting) of ``evals`` trials, noisy or noise-free: what the task
     allows. The judge scores the search distribution's mean every ``CHECKPOINT`` trials (and, noise-free,
     the best policy found); the best judged policy is the run's ceiling."""
     import cma
 
-    gait, kind, seed, evals, repeats = job
-    task = Task(gait, CEILING_SEED + seed, repeats)
+    gait, kind, seed, evals, repeats, robot = job
+    task = Task(gait, CEILING_SEED + seed, repeats, robot)
     if kind == "bayes":
         return _long_bayes(task, gait, seed, evals // 10)
     measure = task.trial if kind == "noisy" else lambda x, _index: task.noise_off_fitness(x)
@@ -397,6 +398,8 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--budget", type=int, default=100)
     parser.add_argument("--gaits", nargs="+", default=list(GAITS))
+    parser.add_argument("--robot", default="pymunk", choices=("pymunk", "mujoco"),
+                        help="the simulator of the task and of its judge")
     parser.add_argument("--optimisers", nargs="+", default=list(OURS + PEERS))
     parser.add_argument("--ceiling-evals", type=int, default=None, help="CMA-ES trials per ceiling run")
     parser.add_argument("--ceiling-runs", type=int, default=3,
@@ -420,13 +423,13 @@ def main() -> None:
         for path in args.report:
             with open(path) as saved:
                 data = json.load(saved)
-            measures[path] = _measure(data["args"].get("judge_repeats"))
+            measures[path] = _measure(data["args"].get("judge_repeats"), data["args"].get("robot", "pymunk"))
             merged.update({(r["optimiser"], r["gait"], r["seed"]): r for r in data["runs"]})
             tops += data["ceilings"]
         if len(set(measures.values())) > 1:
             raise SystemExit("--report: these files score runs differently ("
                              + "; ".join(f"{p}: {m}" for p, m in measures.items())
-                             + "); merge only files made with the same --judge-repeats")
+                             + "); merge only files made with the same --judge-repeats and --robot")
         results = list(merged.values())
         gaits = [g for g in GAITS if any(r["gait"] == g for r in results)]
         report(results, tops, gaits, next(iter(measures.values())), f"merged from {', '.join(args.report)}")
@@ -438,9 +441,9 @@ def main() -> None:
         args.optimisers = [n for n in args.optimisers if n not in PEERS]
     slow_first = sorted(args.optimisers, key=lambda n: n != "optuna-gp")
     overrides = _settings(args.set)
-    jobs = [(n, g, s, args.budget, overrides, args.judge_repeats, args.evaluated) for n in slow_first
+    jobs = [(n, g, s, args.budget, overrides, args.judge_repeats, args.evaluated, args.robot) for n in slow_first
             for g in args.gaits for s in seeds]
-    ceiling_jobs = [(g, kind, s, evals, args.judge_repeats) for g in args.gaits for kind in CEILING_KINDS
+    ceiling_jobs = [(g, kind, s, evals, args.judge_repeats, args.robot) for g in args.gaits for kind in CEILING_KINDS
                     for s in range(args.ceiling_runs)]
     start = time.time()
     with Pool(args.workers, initializer=_single_thread_worker) as pool:
@@ -450,15 +453,15 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"args": vars(args), "runs": results, "ceilings": tops}, out, indent=1)
-    report(results, tops, args.gaits, _measure(args.judge_repeats),
+    report(results, tops, args.gaits, _measure(args.judge_repeats, args.robot),
            f"{time.time() - start:.0f} s on {args.workers} workers")
 
 
-def _measure(repeats: int | None) -> str:
+def _measure(repeats: int | None, robot: str = "pymunk") -> str:
     """How a file's runs were scored (files from before the judge have no ``judge_repeats``)."""
     if repeats is None:
-        return "the noise-off simulator (one nominal world)"
-    return f"the mean of {repeats} noisy trials in the judge's worlds (seed {JUDGE_SEED})"
+        return f"the noise-off simulator robot={robot} (one nominal world)"
+    return f"the mean of {repeats} noisy trials in robot={robot}'s judge worlds (seed {JUDGE_SEED})"
 
 
 def _settings(pairs: list[str]) -> dict:
