@@ -72,7 +72,7 @@ def test_hydra_own_flags_still_work(outside):
     assert job.code == 0 and "budget: 100" in job.stdout and "name: osc" in job.stdout
 
 
-HEAVY = ("scipy", "sklearn", "cma", "pymunk", "matplotlib", "mcap", "torch", "optuna")
+HEAVY = ("scipy", "sklearn", "cma", "pymunk", "mujoco", "matplotlib", "mcap", "torch", "optuna")
 
 
 def imported(result) -> set[str]:  # noqa: ANN001
