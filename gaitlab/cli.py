@@ -2,6 +2,7 @@
 
     gaitlab [-m] [OVERRIDES...]   run an optimisation (Hydra: gait=osc budget=50 seed=3, -m for sweeps)
     gaitlab plugins               list every installed plugin
+    gaitlab check [KIND NAME ...]  run the conformance checks on installed plugins (all by default)
     gaitlab resume RUN [budget=N]  continue a run that was cut off, in the same record
     gaitlab play RUN [--trial K] [--repeat R] [--export FILE] [OVERRIDES...]
                                   play a run's recommended gait (or trial K) on any robot
@@ -23,10 +24,18 @@ import contextlib
 import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Callable, NoReturn
+from typing import TYPE_CHECKING, Any, Callable, NoReturn
 
-from gaitlab.errors import ConfigError, GaitlabError
+from gaitlab.errors import ConfigError, GaitlabError, did_you_mean
+
+if TYPE_CHECKING:  # imported for a command only when it runs: start-up stays short
+    from gaitlab.checks import Verdict
+    from gaitlab.composition import RunPlan
+    from gaitlab.operator import Operator, Stop
+    from gaitlab.registry import PluginInfo, Registry
+    from gaitlab.summary import RunSummary
 
 TRACEBACK_ENV = "GAITLAB_TRACEBACK"
 INTERRUPTED = 130
@@ -101,6 +110,68 @@ def _plugins(argv: list[str]) -> int:
     return 0
 
 
+def _check(argv: list[str]) -> int:
+    parser = _Parser(prog="gaitlab check", description=COMMANDS["check"].summary + "; exit 1 if one breaks "
+                     "a rule, with a line per breach naming the plugin and the rule (docs/plugins.md has them)")
+    parser.add_argument("plugins", nargs="*", metavar="KIND NAME",
+                        help="the plugins to check, e.g. `gait wave` (or gait=wave); every installed one if none")
+    args = parser.parse_args(argv)
+    from gaitlab import console
+    from gaitlab.checks import check_installed
+    from gaitlab.registry import Registry
+
+    registry = Registry.load()
+    chosen = _chosen(args.plugins, registry)
+    load_failures = [] if args.plugins else registry.failures
+    verdicts = []
+    for line in load_failures:
+        console.say(f"error: {line}")
+    for info in chosen:
+        verdict = check_installed(info)
+        verdicts.append(verdict)
+        for line in _verdict_lines(verdict):
+            console.say(line)
+    breaches = sum(v.breach is not None for v in verdicts)
+    skipped = sum(bool(v.skipped) for v in verdicts)
+    warnings = sum(len(v.advice) for v in verdicts if v.breach is None)
+    unloaded = f", {len(load_failures)} failed to load" if load_failures else ""
+    console.say(f"checked {_count(len(verdicts), 'plugin')}: {len(verdicts) - breaches - skipped} passed, "
+                f"{breaches} failed, {skipped} skipped{unloaded}; {_count(warnings, 'warning')}")
+    return 1 if breaches or load_failures else 0
+
+
+def _chosen(words: list[str], registry: Registry) -> list[PluginInfo]:
+    """The plugins ``KIND NAME`` pairs (or ``KIND=NAME``) name; every installed one for none."""
+    from gaitlab.registry import KINDS
+
+    tokens = [part for word in words for part in word.split("=", 1)]
+    if len(tokens) % 2:
+        raise ConfigError(f"gaitlab check takes KIND NAME pairs, e.g. `gaitlab check gait wave`; got {' '.join(words)}")
+    pairs = list(zip(tokens[::2], tokens[1::2]))
+    for kind, _ in pairs:
+        if kind not in KINDS:
+            raise ConfigError(f"gaitlab check: unknown plugin kind {kind!r}{did_you_mean(kind, KINDS)}; kinds are "
+                              f"{', '.join(KINDS)}")
+    return [registry.get(kind, name) for kind, name in pairs] if pairs else registry.all()
+
+
+def _count(n: int, thing: str) -> str:
+    return f"{n} {thing}" + ("" if n == 1 else "s")
+
+
+def _verdict_lines(verdict: Verdict) -> list[str]:
+    """``error:`` for a breach, ``skipped:``, ``ok:``, then a ``warning:`` per advice not followed."""
+    if verdict.breach is not None:
+        breach = verdict.breach
+        return [f"error: {verdict.label} breaks the rule '{breach.rule}': {breach.detail}"]
+    if verdict.skipped:
+        how = _first_paragraph(verdict.info.cls.conformance_config).replace("``", "`").rstrip(".")
+        return [f"skipped: {verdict.label}: {verdict.skipped}" + (f" ({how})" if how else "")]
+    lines = [f"ok: {verdict.label}" + (f" ({_count(len(verdict.advice), 'warning')})" if verdict.advice else "")]
+    advice = [f"warning: {verdict.label} does not follow the advice '{a.rule}': {a.detail}" for a in verdict.advice]
+    return lines + advice
+
+
 def _resume(argv: list[str]) -> int:
     from gaitlab import console
     from gaitlab.registry import Registry
@@ -118,18 +189,18 @@ def _resume(argv: list[str]) -> int:
     return _finished(summary)
 
 
-def _finished(summary) -> int:  # type: ignore[no-untyped-def]
+def _finished(summary: RunSummary) -> int:
     """Print the end of a run (and why it stopped); its exit code."""
     from gaitlab import console
 
     console.say(console.summary_text(summary))
-    if summary.stopped and summary.recommendation is None:
-        _say_stopped(summary)
+    if summary.stop is not None and summary.stop.why and summary.recommendation is None:
+        _say_stopped(summary, summary.stop)
     return _exit_code(summary)
 
 
 @contextlib.contextmanager
-def _run_log(run: Path):  # type: ignore[no-untyped-def]
+def _run_log(run: Path) -> Iterator[None]:
     """The run folder's ``gaitlab.log`` takes this process's log lines (Hydra does it for new runs)."""
     folder = run if run.is_dir() else run.parent
     handler = None
@@ -150,14 +221,14 @@ class _Operators:
     """Makes the run's operator from its plan (the console for robots that need a person) and
     routes Ctrl-C (SIGTERM, SIGHUP) to it: once, a clean stop after the trial in flight; twice, stop now."""
 
-    last_stop = None  # the stop the last signal asked for, for the exit code of an abrupt one
+    last_stop: Stop | None = None  # the stop the last signal asked for, for the exit code of an abrupt one
 
     def __init__(self) -> None:
         from gaitlab.operator import Operator
 
         self.operator = Operator()
 
-    def __call__(self, plan):  # type: ignore[no-untyped-def]
+    def __call__(self, plan: RunPlan) -> Operator:
         from gaitlab.operator import operator_for
 
         made = operator_for(plan.settings, plan.choices["robot"].info.cls)
@@ -165,16 +236,12 @@ class _Operators:
         self.operator = made
         return made
 
-    def interrupts(self):  # type: ignore[no-untyped-def]
-        import contextlib
-
+    @contextlib.contextmanager
+    def interrupts(self) -> Iterator[None]:
         from gaitlab.operator import interrupts
 
-        @contextlib.contextmanager
-        def routed():  # type: ignore[no-untyped-def]
-            with interrupts(_Forward(self)):
-                yield
-        return routed()
+        with interrupts(_Forward(self)):
+            yield
 
 
 class _Forward:
@@ -192,17 +259,17 @@ class _Forward:
         _Operators.last_stop = self._operators.operator.stop
 
 
-def _say_stopped(summary) -> None:  # type: ignore[no-untyped-def]
+def _say_stopped(summary: RunSummary, stop: Stop) -> None:
     from gaitlab import console
 
     signals = ("Ctrl-C", "SIGTERM", "SIGHUP")
-    why = f"by {summary.stopped}" if summary.stopped in signals else f"({summary.stopped})"
-    prefix = "gaitlab: error: stopped" if summary.stop.exit_code == 2 else "gaitlab: stopped"
+    why = f"by {stop.why}" if stop.why in signals else f"({stop.why})"
+    prefix = "gaitlab: error: stopped" if stop.exit_code == 2 else "gaitlab: stopped"
     console.say(f"{prefix} {why} after {len(summary.trials)} trials; every finished trial is in "
                 f"{summary.record_path}; `gaitlab resume {summary.record_path.parent}` continues", sys.stderr)
 
 
-def _exit_code(summary) -> int:  # type: ignore[no-untyped-def]
+def _exit_code(summary: RunSummary) -> int:
     """0 for a finished run or a quit by the operator; 128 + the signal for a signal; 2 for a rule's stop."""
     return summary.stop.exit_code if summary.stop and summary.recommendation is None else 0
 
@@ -277,7 +344,7 @@ def _run(argv: list[str]) -> int:
     return 0
 
 
-def _task(cfg, registry) -> None:  # type: ignore[no-untyped-def]
+def _task(cfg: Any, registry: Registry) -> None:
     """One Hydra job: a whole optimisation run in the job's output folder."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
@@ -381,8 +448,12 @@ def _shown(value: Any) -> str:
     return str(value) if value != "" else "''"
 
 
-def _first_line(cls: type) -> str:
-    return (cls.__doc__ or "").strip().split("\n", 1)[0]
+def _first_line(documented: object) -> str:
+    return (documented.__doc__ or "").strip().split("\n", 1)[0]
+
+
+def _first_paragraph(documented: object) -> str:
+    return " ".join((documented.__doc__ or "").strip().split("\n\n", 1)[0].split())
 
 
 # ----------------------------------------------------------------------------- commands
@@ -397,6 +468,7 @@ class _Command:
 
 COMMANDS: dict[str, _Command] = {
     "plugins": _Command(_plugins, "list every installed plugin: kind, name, distribution, version"),
+    "check": _Command(_check, "run the conformance checks on installed plugins (KIND NAME ...; all by default)"),
     "resume": _Command(_resume, "continue a run that was cut off (Ctrl-C, crash, power cut) in the same record"),
     "play": _Command(_play, "play a run's recommended gait (or one of its trials) again, on any robot"),
     "report": _Command(_report_command, "PNG figures and a Markdown summary of a run or a sweep"),
