@@ -72,6 +72,11 @@ constraint solver); the lawn's height field costs twice that. ``benchmarks/sim_s
 ``benchmarks/engines.py`` (the comparison with pymunk) measure it.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
+from gaitlab.contracts import Robot
 from gaitlab.hookspecs import hookimpl
 from gaitlab.plugins.robots.mujoco.robot import MujocoRobot
 
@@ -79,6 +84,6 @@ __all__ = ["MujocoRobot", "gaitlab_robots"]
 
 
 @hookimpl
-def gaitlab_robots() -> list[type]:
+def gaitlab_robots() -> list[type[Robot[Any]]]:
     """The 3D simulator robot."""
     return [MujocoRobot]

@@ -26,7 +26,8 @@ def load() -> ModuleType:
             os.environ["MUJOCO_GL"] = backend
     import mujoco
 
-    return mujoco
+    module: ModuleType = mujoco
+    return module
 
 
 def headless_backend() -> str:

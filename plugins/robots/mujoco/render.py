@@ -8,6 +8,7 @@ a candidate frame: a toppled trial ends where it toppled, so its last frames sho
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ CAMERA = {"distance": 0.7, "azimuth": 70.0, "elevation": -22.0}
 FPS = 15
 
 
-def frames(model, qpos: np.ndarray, count: int) -> list[np.ndarray]:
+def frames(model: Any, qpos: np.ndarray, count: int) -> list[np.ndarray]:
     """``count`` RGB images of the states ``qpos`` (n, nq), evenly spread, the camera following
     the chassis. RobotError when no OpenGL context can be made here."""
     mujoco = load()
@@ -54,7 +55,7 @@ def save_gif(images: list[np.ndarray], times: np.ndarray, path: Path, title: str
         draw = ImageDraw.Draw(picture)
         draw.text((8, 6), title, fill=(20, 20, 20))
         draw.text((8, HEIGHT - 18), f"t = {t:5.2f} s", fill=(20, 20, 20))
-        pictures.append(picture.convert("P", palette=Image.ADAPTIVE))
+        pictures.append(picture.convert("P", palette=Image.Palette.ADAPTIVE))
     pictures[0].save(path, save_all=True, append_images=pictures[1:], duration=int(1000 / FPS), loop=0)
     return path
 

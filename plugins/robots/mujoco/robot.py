@@ -13,6 +13,7 @@ from gaitlab.errors import RobotError
 from gaitlab.plugins.robots.mujoco import ground as grounds
 from gaitlab.plugins.robots.mujoco.config import JOINTS, MujocoConfig, check_combination, fitted, limits, rest_pose
 from gaitlab.plugins.robots.pymunk import noise as noises
+from gaitlab.plugins.robots.pymunk.ground import GroundSpec
 from gaitlab.settings import check_config
 
 # MuJoCo is imported when a robot first simulates, not when the plugin registers: every gaitlab
@@ -29,14 +30,13 @@ IMU_ACCEL_SD_MG = 8.0
 IMU_GYRO_SD_DPS = 0.1
 
 
-class MujocoRobot(Robot):
+class MujocoRobot(Robot[MujocoConfig]):
     """The report's platform simulated in 3D with MuJoCo, with per-trial noise.
 
     See :mod:`gaitlab.plugins.robots.mujoco` for the model and its limits.
     """
 
     name = "mujoco"
-    Config = MujocoConfig
     joints = JOINTS
     simulator = True       # trials cost no robot time: the report may play more of them
     deterministic = True   # noise comes from (seed, trial index) alone
@@ -239,7 +239,7 @@ class MujocoRobot(Robot):
                 "degrees_of_freedom": int(p.model.nv), "timestep_s": float(p.model.opt.timestep)}
 
 
-def _compile(config: MujocoConfig, ground: grounds.GroundSpec, lawn: grounds.Lawn | None) -> Platform:
+def _compile(config: MujocoConfig, ground: GroundSpec, lawn: grounds.Lawn | None) -> Platform:
     try:
         from gaitlab.plugins.robots.mujoco.world import Platform
     except ImportError as exc:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +17,7 @@ from gaitlab.plugins.robots.mujoco import ground as grounds
 from gaitlab.plugins.robots.mujoco.engine import load
 from gaitlab.plugins.robots.mujoco.config import JOINTS, SIDES, MujocoConfig, rest_pose, slope
 from gaitlab.plugins.robots.mujoco.model import (PLATFORM, Surface, ground_quat, mjcf, servo_terms)
+from gaitlab.plugins.robots.pymunk.ground import GroundSpec
 from gaitlab.plugins.robots.pymunk.leg import LEG_SERVOS
 from gaitlab.plugins.robots.pymunk.noise import TrialNoise
 
@@ -48,9 +50,9 @@ class Layout:
     chassis_body: int
 
     @classmethod
-    def of(cls, model) -> Layout:
-        def find(kind, name: str) -> int:
-            return mujoco.mj_name2id(model, kind, name)
+    def of(cls, model: Any) -> Layout:
+        def find(kind: Any, name: str) -> int:
+            return int(mujoco.mj_name2id(model, kind, name))
 
         obj = mujoco.mjtObj
         actuated = tuple(model.actuator(i).name for i in range(model.nu))
@@ -59,16 +61,16 @@ class Layout:
         geoms = {side: tuple(g for g in (find(obj.mjOBJ_GEOM, f"{side}_tyre"), find(obj.mjOBJ_GEOM, f"{side}_foot"),
                                          find(obj.mjOBJ_GEOM, f"{side}_knee")) if g >= 0) for side in SIDES}
         shared = tuple(g for g in (find(obj.mjOBJ_GEOM, "plate"), find(obj.mjOBJ_GEOM, "caster_tyre")) if g >= 0)
-        wheels = tuple(int(model.jnt_qposadr[find(obj.mjOBJ_JOINT, f"{side}_wheel")]) for side in SIDES)
+        left, right = (int(model.jnt_qposadr[find(obj.mjOBJ_JOINT, f"{side}_wheel")]) for side in SIDES)
         return cls(actuated, {j: int(model.jnt_qposadr[i]) for j, i in joint.items()},
-                   {j: int(model.jnt_dofadr[i]) for j, i in joint.items()}, wheels, geoms, shared,
+                   {j: int(model.jnt_dofadr[i]) for j, i in joint.items()}, (left, right), geoms, shared,
                    find(obj.mjOBJ_GEOM, "lawn"), find(obj.mjOBJ_BODY, "chassis"))
 
 
 class Platform:
     """The compiled model of one configuration, its lawn (if any) and its nominal parameters."""
 
-    def __init__(self, config: MujocoConfig, ground: grounds.GroundSpec, lawn: grounds.Lawn | None):
+    def __init__(self, config: MujocoConfig, ground: GroundSpec, lawn: grounds.Lawn | None):
         self.config, self.ground, self.lawn = config, ground, lawn
         self.slope_deg = slope(config)
         field = None if lawn is None else (*lawn.heights.shape, *lawn.half_sizes, lawn.top)
@@ -144,7 +146,7 @@ class Platform:
 class Placement:
     """One trial's state: steps the physics and samples it."""
 
-    def __init__(self, model, data):
+    def __init__(self, model: Any, data: Any) -> None:
         from mujoco import rollout
 
         self.model, self.data = model, data
@@ -188,7 +190,8 @@ class Placement:
     def tilt_cos(self, rows: np.ndarray) -> np.ndarray:
         """Cosine of the chassis' tilt from upright (the world's z: a slope tilts the ground, not gravity)."""
         x, y = rows[:, 5], rows[:, 6]  # the root quaternion (w, x, y, z) follows time and position
-        return 1 - 2 * (x * x + y * y)
+        cos_tilt: np.ndarray = 1 - 2 * (x * x + y * y)
+        return cos_tilt
 
 
 def tilt_deg(cos_tilt: float) -> float:
