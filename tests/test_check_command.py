@@ -9,7 +9,7 @@ import re
 from helpers import refusal, run_gaitlab
 
 BUILT_INS = {"gait": ["interp", "interp3", "interp4", "osc"], "optimiser": ["bayes", "cmaes", "genetic", "hillclimb",
-             "random"], "fitness": ["distance", "encoder", "multiterm"], "robot": ["pymunk"]}
+             "random"], "fitness": ["distance", "encoder", "multiterm"], "robot": ["mujoco", "pymunk"]}
 
 
 def lines_starting(text: str, prefix: str) -> list[str]:
@@ -26,7 +26,7 @@ def test_every_built_in_plugin_passes_and_the_hardware_robots_are_skipped(outsid
     skipped = lines_starting(result.stdout, "skipped: ")
     assert [line.split("(")[0] for line in skipped] == ["skipped: robot 'replay' ", "skipped: robot 'serial' "]
     assert "conformance_config() returned None" in skipped[1] and "GAITLAB_SERIAL_PORT" in skipped[1]
-    assert result.stdout.splitlines()[-1] == "checked 15 plugins: 13 passed, 0 failed, 2 skipped; 0 warnings"
+    assert result.stdout.splitlines()[-1] == "checked 16 plugins: 14 passed, 0 failed, 2 skipped; 0 warnings"
 
 
 def test_one_plugin_by_kind_and_name(installed_examples, outside):
