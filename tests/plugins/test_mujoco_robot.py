@@ -295,6 +295,13 @@ def test_damage_changes_the_walk():
     assert robot(missing_tibia=["left"]).motion().legs == (("right.1", "right.2", "right.3"),)
 
 
+def test_a_slippery_floor_shortens_the_walk():
+    grippy = robot(noise=False).run_trial(walk_table(), PROTOCOL, 0)
+    slippery = robot(noise=False, friction=0.15).run_trial(walk_table(), PROTOCOL, 0)
+    assert slippery.info["distance_m"] < 0.7 * grippy.info["distance_m"]
+    assert fitness(slippery.final_counts) < 0.7 * fitness(grippy.final_counts)
+
+
 def test_locked_and_seized_joints_hold_whatever_the_table_says():
     wild = JointTable(np.tile(walk_table().angles, (1, 1)), JOINTS)
     locked = robot(locked_joints=[1, 2], locked_angle_deg=80.0).run_trial(wild, PROTOCOL, 0)
