@@ -1,13 +1,17 @@
 """How fast the simulators run: simulated seconds per wall second for a full trial.
 
 A full trial is the default protocol's 15 s gait (200 steps x 0.025 s x 3 cycles) followed by
-the runner's 3 s rest, 18 s in all, timed on one core. Each row is the median over a few
-trials of a walking two-leg table (one stride a table: joint 1 swings +-60 degrees, joint 2
-lifts in quadrature; trials differ only in their noise). The rows take turns, trial by trial,
-so a machine busy with other work slows every row alike. ``robot=mujoco`` rows also give the
-share of the time spent inside MuJoCo's stepping (the rest is placing the robot and the telemetry).
+the runner's 3 s rest, 18 s in all, timed on one core. Each row times a few trials of a walking
+two-leg table (one stride a table: joint 1 swings +-60 degrees, joint 2 lifts in quadrature;
+trials differ only in their noise): the median wall and CPU time, and the best CPU time, which
+is the row's speed on a quiet core (the machine is shared: other work slows the median and, on
+shared caches, even the CPU time). ``x real time`` is from the median wall time, ``x real time,
+best`` from the best CPU time. The rows take turns, trial by trial, so other work slows every row
+alike; the load average is printed. ``robot=mujoco`` rows also give the share of the time spent
+inside MuJoCo's stepping (the rest is placing the robot and the telemetry); ``--profile`` then
+shows where MuJoCo's own time goes (its timers: collision, constraint solver, kinematics).
 
-    python benchmarks/sim_speed.py [--trials N] [--engines pymunk mujoco]
+    python benchmarks/sim_speed.py [--trials N] [--engines pymunk mujoco] [--profile]
     python benchmarks/sim_speed.py --realism [--random N]   # how the model walks (see below)
     python benchmarks/sim_speed.py --crawler                 # report Figure 3 check (~2 min)
 
@@ -197,6 +201,7 @@ def main() -> None:
     parser.add_argument("--crawler", action="store_true", help="hill-climb the crawler (report Figure 3)")
     parser.add_argument("--engines", nargs="+", default=["pymunk", "mujoco"], choices=["pymunk", "mujoco"],
                         help="which simulators' rows to time")
+    parser.add_argument("--profile", action="store_true", help="then where MuJoCo's time goes in each mujoco row")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
@@ -207,19 +212,60 @@ def main() -> None:
             crawler_figure3()
         return
     cases = [case for case in CASES if case[0] in args.engines]
+    load_before = os.getloadavg()[0]
     robots = [make_robot(*case) for case in cases]
     times: list[list[tuple[float, float, float]]] = [[] for _ in cases]
     for i in range(args.trials):   # round robin: every row meets the same load
         for k, (case, robot) in enumerate(zip(cases, robots)):
             times[k].append(time_trial(robot, case[1], i))
-    print("| engine | model | ground | noise | sim s | wall ms | x real time | CPU ms | in MuJoCo |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    print(f"load average before: {load_before:.1f}, after: {os.getloadavg()[0]:.1f} (on {os.cpu_count()} cores)\n")
+    print("| engine | model | ground | noise | sim s | wall ms | CPU ms | best CPU ms | x real time | x real time, best | "
+          "in MuJoCo |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for (engine, model, ground, noise), measured in zip(cases, times):
         sim_s = table(model)[1].trial_s
         wall, cpu, stepping = (statistics.median(column) for column in zip(*measured))
+        best = min(c for _, c, _ in measured)
         share = f"{100 * stepping / wall:.0f}%" if engine == "mujoco" else "-"
         print(f"| {engine} | {model} | {ground} | {'on' if noise else 'off'} | {sim_s:.1f} | {wall * 1e3:.1f} | "
-              f"{sim_s / wall:.0f} | {cpu * 1e3:.1f} | {share} |")
+              f"{cpu * 1e3:.1f} | {best * 1e3:.1f} | {sim_s / wall:.0f} | {sim_s / best:.0f} | {share} |")
+    if args.profile:
+        print()
+        profile([case for case in cases if case[0] == "mujoco"])
+
+
+def profile(cases: list[tuple[str, str, str, bool]]) -> None:
+    """Where MuJoCo's time goes in a trial of each row: the shares of its own timers (a step-by-step
+    run of the same commands, which turns the timers on), the contacts and constraint rows a step."""
+    import mujoco
+
+    print("| ground | noise | us a step | collision (narrow) | constraint solver | kinematics + inertia | "
+          "other | contacts | constraint rows |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    timer = mujoco.mjtTimer
+    for _, model, ground, noise in cases:
+        robot = make_robot("mujoco", model, ground, noise)
+        tab, protocol = table(model)
+        placement = robot._place(robot._noise(0))
+        model_, data = placement.model, placement.data
+        ctrl = robot.platform.ctrl_of(robot._commands(tab, protocol.cycles), tab.joints)
+        per_command = round(protocol.step_period_s * robot.config.physics_hz)
+        contacts = rows = 0
+        for target in np.repeat(ctrl, per_command, axis=0):
+            data.ctrl[:] = target
+            mujoco.mj_step(model_, data)
+            contacts, rows = contacts + data.ncon, rows + data.nefc
+        steps = data.timer[timer.mjTIMER_STEP].number
+        total = data.timer[timer.mjTIMER_STEP].duration
+
+        def share(*names: str) -> float:
+            return 100 * sum(data.timer[getattr(timer, f"mjTIMER_{n}")].duration for n in names) / total
+
+        narrow, solver = share("COL_NARROW"), share("CONSTRAINT")
+        kinematics = share("POS_KINEMATICS", "POS_INERTIA")
+        print(f"| {ground} | {'on' if noise else 'off'} | {1e6 * total / steps:.1f} | {share('POS_COLLISION'):.0f}% "
+              f"({narrow:.0f}%) | {solver:.0f}% | {kinematics:.0f}% | "
+              f"{100 - share('POS_COLLISION') - solver - kinematics:.0f}% | {contacts / steps:.1f} | {rows / steps:.0f} |")
 
 
 if __name__ == "__main__":
