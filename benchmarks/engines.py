@@ -164,6 +164,11 @@ def reference_table(results: dict[tuple[str, str], list[dict]]) -> str:
     return "\n".join(lines)
 
 
+def reference_agreement(results: dict[tuple[str, str], list[dict]]) -> float:
+    """Spearman's rank correlation between the engines of the reference gaits' mean fitness."""
+    return _rho(*([_mean(results[(engine, name)], "fitness") for name in reference_tables()] for engine in ENGINES))
+
+
 def random_table(results: dict[tuple[str, str], list[list[dict]]]) -> str:
     lines = ["| gait | engine | median distance m | median abs heading, deg | median trial-to-trial sd, pulses | "
              "suspect % | toppled % | rank corr. fitness | rank corr. distance |",
@@ -233,12 +238,18 @@ def main() -> None:
     print(f"pymunk {metadata.version('pymunk')}, mujoco {metadata.version('mujoco')}; default configs and noise, "
           f"robot seed {SEED}, fitness encoder; {time.time() - start:.0f} s on {args.workers} workers.\n")
     print(f"Reference gaits, mean of {args.reference_repeats} noisy trials:\n")
-    print(reference_table({(e, n): trials for e, n, trials in references}))
+    reference_results = {(e, n): trials for e, n, trials in references}
+    print(reference_table(reference_results))
+    print(f"\nSpearman's rank correlation between the engines of the reference gaits' mean fitness: "
+          f"{reference_agreement(reference_results):.2f} ({len(reference_tables())} gaits)")
     print(f"\n{args.random} random policies of each gait, each the mean of {args.repeats} noisy trials:\n")
     random_results = {(e, g): policies for e, g, policies in randoms}
     print(random_table(random_results))
     print("\nThe seed report's findings, over every trial of the random policies:\n")
     print(findings_table(random_results))
+    pooled = [[_mean(p, "fitness") for gait in GAITS for p in random_results[(engine, gait)]] for engine in ENGINES]
+    print(f"\nSpearman's rank correlation between the engines of the mean fitness, all {len(pooled[0])} random "
+          f"policies pooled: {_rho(*pooled):.2f}")
 
 
 if __name__ == "__main__":
