@@ -66,10 +66,15 @@ wheel's ground truth), ``yaw``, ``imu``, ``joint_deg`` (what the servos' potenti
 See :mod:`.signals`. ``gaitlab report`` draws the walk with MuJoCo's renderer (headless EGL or
 OSMesa, :mod:`.engine`), replaying the trial; without OpenGL it draws the side-view schematic.
 
-Speed: about half the pymunk robot's (a full 18 s trial in about 75 ms on one core when the
-machine is quiet, 230x real time; almost all of it inside ``mj_step``, 40% of that in the
-constraint solver); the lawn's height field costs twice that. ``benchmarks/sim_speed.py`` and
-``benchmarks/engines.py`` (the comparison with pymunk) measure it.
+Speed: about two thirds of the pymunk robot's (a full 18 s trial in about 62 ms of CPU on a
+quiet core, 290x real time; 95% of it inside MuJoCo's stepping, the constraint solver the
+largest part); the lawn's height field costs more than twice that (about 120x: its collision
+tests and the extra contacts they make). ``benchmarks/sim_speed.py --profile`` measures it;
+``benchmarks/engines.py`` compares the engines (``benchmarks/RESULTS-engines.md``).
+
+The exploit detector (:mod:`gaitlab.exploits`) models the feet's push in the side view and
+flags many honest 3D walks (turns about one wheel, the fastest gaits): on this robot set
+``outcomes.suspect.then=tell`` or ``exploits.enabled=false`` for studies.
 """
 
 from __future__ import annotations
