@@ -312,7 +312,8 @@ def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Pa
         wheel.center = rear
         return body_line, leg_line, wheel
 
-    frames = np.linspace(0, len(t) - 1, GIF_FRAMES).astype(int)
+    # at most GIF_FRAMES, each sample at most once: a short trial's picture is not drawn over and over
+    frames = np.unique(np.linspace(0, len(t) - 1, min(GIF_FRAMES, len(t))).astype(int))
     FuncAnimation(fig, draw, frames=frames, blit=True).save(path, writer=PillowWriter(fps=15))
     plt.close(fig)
     return path

@@ -140,5 +140,6 @@ def test_without_opengl_a_mujoco_runs_walk_is_the_schematic(mujoco_run, tmp_path
     assert result.code == 0, result.stderr
     with Image.open(tmp_path / "schematic" / "walk.gif") as gif:
         assert gif.format == "GIF" and gif.size != (480, 300)  # matplotlib's side view
+        assert gif.n_frames == 20  # each command of the 0.5 s trial once
     markdown = (tmp_path / "schematic" / "report.md").read_text()
     assert "walk picture drawn as a schematic: MuJoCo cannot render here (MUJOCO_GL=disable" in markdown
