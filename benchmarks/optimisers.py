@@ -400,7 +400,7 @@ def main() -> None:
     parser.add_argument("--gaits", nargs="+", default=list(GAITS))
     parser.add_argument("--robot", default="pymunk", choices=("pymunk", "mujoco"),
                         help="the simulator of the task and of its judge")
-    parser.add_argument("--optimisers", nargs="+", default=list(OURS + PEERS))
+    parser.add_argument("--optimisers", nargs="+", default=list(OURS + PEERS), choices=OURS + PEERS)
     parser.add_argument("--ceiling-evals", type=int, default=None, help="CMA-ES trials per ceiling run")
     parser.add_argument("--ceiling-runs", type=int, default=3,
                         help="long runs per gait of each kind: noisy CMA-ES, noise-free CMA-ES, bayes (0: none)")

@@ -7,13 +7,29 @@ Only the CLI turns these into a printed line and an exit code; library code rais
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 
 class GaitlabError(Exception):
     """Base class: a problem the user can fix (bad config, bad file, missing plugin)."""
 
     exit_code = 2
+
+    def __reduce__(self) -> tuple[Callable[[str, str, str], GaitlabError], tuple[str, str, str]]:
+        # Rebuilt from the finished message, not the constructor's arguments: an error raised in a
+        # sweep's or benchmark's worker process is pickled to the parent, and subclasses take other
+        # arguments than Exception does.
+        return (_rebuilt, (type(self).__module__, type(self).__qualname__, str(self)))
+
+
+def _rebuilt(module: str, qualname: str, message: str) -> GaitlabError:
+    """A GaitlabError of the given class carrying ``message``, without calling its constructor."""
+    import importlib
+
+    cls = getattr(importlib.import_module(module), qualname)
+    error: GaitlabError = cls.__new__(cls)
+    Exception.__init__(error, message)
+    return error
 
 
 class ConfigError(GaitlabError):

@@ -88,3 +88,26 @@ def test_registering_a_non_plugin_class_is_reported(inline_plugins):
     registry = Registry.load([entry_point("fake", "gaitlab_not_a_gait")])
     assert registry.names("gait") == []
     assert "not a subclass of gaitlab.Gait" in registry.failures[0]
+
+
+def test_errors_cross_a_process_boundary_with_their_message():
+    """A sweep's or benchmark's worker process raises; the parent gets the same error and line
+    (without __reduce__, unpickling calls the subclass's constructor with the message alone and
+    the parent's result thread dies, hanging the pool)."""
+    import multiprocessing
+    import pickle
+
+    from gaitlab.errors import UnknownPluginError
+
+    error = UnknownPluginError("optimiser", "bayse", ["bayes", "cmaes"])
+    again = pickle.loads(pickle.dumps(error))
+    assert type(again) is UnknownPluginError and str(again) == str(error)
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        with pytest.raises(UnknownPluginError, match="did you mean 'bayes'"):
+            pool.apply(_raise_unknown_optimiser, ("bayse",))
+
+
+def _raise_unknown_optimiser(name: str) -> None:
+    from gaitlab.errors import UnknownPluginError
+
+    raise UnknownPluginError("optimiser", name, ["bayes", "cmaes"])
