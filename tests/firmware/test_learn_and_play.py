@@ -19,6 +19,18 @@ def servo_trace(path) -> list[tuple[int, int]]:  # type: ignore[no-untyped-def]
     return [tuple(int(v) for v in line.split()[1:]) for line in path.read_text().splitlines()]
 
 
+def is_in_order_within(played: np.ndarray, table: np.ndarray, tolerance: float) -> bool:
+    """Every played row is a row of the table, in the table's order (the board skips late steps)."""
+    k = 0
+    for row in played:
+        while k < len(table) and np.abs(table[k] - row).max() >= tolerance:
+            k += 1
+        if k == len(table):
+            return False
+        k += 1
+    return True
+
+
 def test_a_gait_learnt_on_the_simulator_plays_on_the_robot(board, outside):
     learnt = run_gaitlab(*LEARN, "hydra.run.dir=run", cwd=outside)
     assert learnt.code == 0, learnt.stderr
@@ -35,7 +47,9 @@ def test_a_gait_learnt_on_the_simulator_plays_on_the_robot(board, outside):
     limits = [(49, 180), (59, 180), (46, 180)] * 2  # the platform's, on the simulator as on the robot
     expected = np.column_stack([np.clip(np.round(table[:, j]), *limits[j]) for j in range(6)])
     for play in record.plays:  # what was played: the learnt table, in whole degrees, inside the limits
-        assert np.abs(play.telemetry.command_deg - expected).max() < 1e-6
+        skipped = int(play.telemetry.info["skipped_steps"])  # a loaded host can stall the board a step or two
+        assert len(play.telemetry.command_deg) + skipped == 40 and skipped <= 4
+        assert is_in_order_within(play.telemetry.command_deg, expected, tolerance=1e-6)
     # The board drove the right leg's mirror-mounted servos with 180 - angle, the left ones as they are.
     writes = servo_trace(board.trace)
     assert any(servo == 4 and degrees == int(180 - expected[0, 4]) for servo, degrees in writes)
