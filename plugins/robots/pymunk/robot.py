@@ -17,6 +17,7 @@ from gaitlab.settings import check_config
 # The physics (pymunk and the robot models) is imported when a robot is made, not when the
 # plugin registers: every gaitlab command registers it, few of them simulate.
 if TYPE_CHECKING:
+    from gaitlab.plugins.robots.pymunk.platform import PlatformGeometry
     from gaitlab.plugins.robots.pymunk.world import World
 
 #: entropy tag of the ground profiles, so they never share a stream with a trial's noise
@@ -177,19 +178,19 @@ class PymunkRobot(Robot[PymunkConfig]):
                 "config": config_dict(c), "legs_joints": LEG_JOINTS[c.model]}
 
 
-def _foot_ground_z(g, caster: bool) -> float:
+def _foot_ground_z(g: PlatformGeometry, caster: bool) -> float:
     """Where a foot below the hip meets flat ground (m, from the hip, in the chassis frame) with the
     robot at rest. On wheels and caster the plate is level and at servo centre (90, 90, 90) the
     foot just touches; without the caster the plate rests nose-down on its front edge, so the
     ground is that much nearer the hips."""
     if caster:
-        return -g.tibia
+        return -float(g.tibia)
     edge = np.array([g.chassis_length / 2, -g.chassis_thickness / 2])
     to_axle = np.array([g.axle_x, 0.0]) - edge
     # the ground runs from the plate's front edge tangent under the wheel
     tilt = math.atan2(-to_axle[1], -to_axle[0]) + math.asin(g.wheel_radius / float(np.hypot(*to_axle)))
     below_hip = g.hip_y - edge[1] + math.tan(tilt) * (edge[0] - g.hip_x)
-    return -(below_hip - g.foot_radius / math.cos(tilt))
+    return -float(below_hip - g.foot_radius / math.cos(tilt))
 
 
 def _chipmunk_version() -> str:
