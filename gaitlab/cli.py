@@ -7,6 +7,7 @@
     gaitlab play RUN [--trial K] [--repeat R] [--export FILE] [OVERRIDES...]
                                   play a run's recommended gait (or trial K) on any robot
     gaitlab report RUN|MULTIRUN   PNG figures and a Markdown summary of a run or a sweep
+    gaitlab serve RUN|MULTIRUN    the live page of a recorded run or sweep (one still being written too)
     gaitlab calibrate robot=serial robot.port=... --joint left.2
                                   find and save one servo's safe range, with a person watching
     gaitlab [OVERRIDES...] --help  the commands, and the settings of the plugins the overrides choose
@@ -183,9 +184,10 @@ def _resume(argv: list[str]) -> int:
     args = parser.parse_intermixed_args(argv)
     registry = Registry.load()
     registry.warn_failures()
-    op = _Operators()
-    with op.interrupts(), _run_log(Path(args.run)):
-        summary = resume(args.run, registry, args.overrides, progress=console.print_progress, operator=op)
+    op = _Operators(folder=str(args.run))
+    with op.interrupts(), _run_log(Path(args.run)), op.live_until_done() as done:
+        summary = done(resume(args.run, registry, args.overrides, progress=console.print_progress, operator=op,
+                              watch=op.watch))
     return _finished(summary)
 
 
@@ -219,14 +221,17 @@ def _run_log(run: Path) -> Iterator[None]:
 
 class _Operators:
     """Makes the run's operator from its plan (the console for robots that need a person) and
-    routes Ctrl-C (SIGTERM, SIGHUP) to it: once, a clean stop after the trial in flight; twice, stop now."""
+    routes Ctrl-C (SIGTERM, SIGHUP) to it: once, a clean stop after the trial in flight; twice, stop now.
+    With ``web.enabled=true`` it also puts the job on the live page (:mod:`gaitlab.web`)."""
 
     last_stop: Stop | None = None  # the stop the last signal asked for, for the exit code of an abrupt one
 
-    def __init__(self) -> None:
+    def __init__(self, label: str = "", folder: str = "") -> None:
         from gaitlab.operator import Operator
 
         self.operator = Operator()
+        self.label, self.folder = label, folder
+        self.live: Any = None   # the job on the live page, once the plan asks for one
 
     def __call__(self, plan: RunPlan) -> Operator:
         from gaitlab.operator import operator_for
@@ -234,7 +239,32 @@ class _Operators:
         made = operator_for(plan.settings, plan.choices["robot"].info.cls)
         made.stop = self.operator.stop
         self.operator = made
+        if plan.settings.web.enabled:
+            from gaitlab.web.live import LiveJob, page_for
+
+            page = page_for(plan.settings.web)
+            self.live = LiveJob(page, self.label, self.folder, made) if page else None
         return made
+
+    def watch(self, run: Any, measured: Any) -> None:
+        """The runner's watch hook, passed on to the live page when there is one."""
+        if self.live is not None:
+            self.live.watch(run, measured)
+
+    @contextlib.contextmanager
+    def live_until_done(self) -> Iterator[Callable[[RunSummary], RunSummary]]:
+        """Marks the page's job finished with the run's summary, or stopped when the run raised."""
+        ended: list[RunSummary] = []
+
+        def done(summary: RunSummary) -> RunSummary:
+            ended.append(summary)
+            return summary
+
+        try:
+            yield done
+        finally:
+            if self.live is not None:
+                self.live.finished(ended[0] if ended else None)
 
     @contextlib.contextmanager
     def interrupts(self) -> Iterator[None]:
@@ -284,6 +314,12 @@ def _calibrate(argv: list[str]) -> int:
     from gaitlab.calibrate import main as calibrate_main
 
     return calibrate_main(argv)
+
+
+def _serve(argv: list[str]) -> int:
+    from gaitlab.web.follow import main as serve_main
+
+    return serve_main(argv)
 
 
 def _report_command(argv: list[str]) -> int:
@@ -356,12 +392,12 @@ def _task(cfg: Any, registry: Registry) -> None:
     out_dir = Path(hydra_cfg.runtime.output_dir)
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     label = _job_label(hydra_cfg) if multirun else ""
-    op = _Operators()
+    op = _Operators(label, str(out_dir))
     try:
         cfg = composition.replayed(cfg, registry, list(hydra_cfg.overrides.task))
-        with op.interrupts(), locked(out_dir, command_line()):
-            summary = runner.run(cfg, registry, out_dir, operator=op, label=label,
-                                 progress=console.print_progress if cfg.live else console.log_progress)
+        with op.interrupts(), locked(out_dir, command_line()), op.live_until_done() as done:
+            summary = done(runner.run(cfg, registry, out_dir, operator=op, label=label, watch=op.watch,
+                                      progress=console.print_progress if cfg.live else console.log_progress))
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     code = _finished(summary)
@@ -472,6 +508,7 @@ COMMANDS: dict[str, _Command] = {
     "resume": _Command(_resume, "continue a run that was cut off (Ctrl-C, crash, power cut) in the same record"),
     "play": _Command(_play, "play a run's recommended gait (or one of its trials) again, on any robot"),
     "report": _Command(_report_command, "PNG figures and a Markdown summary of a run or a sweep"),
+    "serve": _Command(_serve, "the live page of a recorded run or sweep, also one still being written"),
     "calibrate": _Command(_calibrate, "find and save one servo's safe range on the robot, with a person watching"),
 }
 

@@ -14,7 +14,9 @@ terminal, through a pipe and through a pseudo-terminal:
     p / r        pause before the next trial / resume
     q            quit cleanly after the trial in flight; ``gaitlab resume`` continues
 
-End of input is ``q``. Ctrl-C (:func:`interrupts`) once is the same clean quit; twice is
+End of input is ``q``. The live page (:mod:`gaitlab.web`) sends the same lines through
+:meth:`Console.submit`, each naming the trial it is for: a line for a trial that is no longer
+the one waiting or in review (a stale page) is refused and changes nothing. Ctrl-C (:func:`interrupts`) once is the same clean quit; twice is
 "rest pose and stop now": the trial in flight is abandoned (recorded as an aborted attempt).
 Further Ctrl-Cs while it stops are ignored, and one that lands while a trial is being written to
 the record waits for that write.
@@ -23,6 +25,7 @@ the record waits for that write.
 from __future__ import annotations
 
 import contextlib
+import logging
 import queue
 import signal
 import sys
@@ -74,6 +77,8 @@ class Operator:
 
     def __init__(self) -> None:
         self.stop: Stop | None = None
+        #: called with each line the operator is told, and with None when what it waits for changes
+        self.listeners: list[Callable[[str | None], None]] = []
 
     @property
     def stop_requested(self) -> str:
@@ -83,6 +88,23 @@ class Operator:
     def request_stop(self, why: str, exit_code: int = 0) -> None:
         """Stop cleanly before the next attempt (the attempt in flight finishes and is recorded)."""
         self.stop = self.stop or Stop(why, exit_code)
+        self.changed()
+
+    def changed(self, text: str | None = None) -> None:
+        for listener in self.listeners:
+            try:
+                listener(text)
+            except Exception:  # a listener (the live page) never stops the run
+                logging.getLogger("gaitlab").exception("an operator listener failed")
+
+    def submit(self, line: str, for_label: str) -> str:
+        """A console line from another place than the terminal, for the trial ``for_label``;
+        '' when taken, else why not. Without a console only ``q`` (quit resumably) means anything."""
+        if line.strip() != "q":
+            return "this run has no operator console (operator=on gives it one)"
+        self.changed(f"[page] q (at {for_label or 'the start'})")
+        self.request_stop("the operator quit")
+        return ""
 
     def ready(self, upcoming: Upcoming) -> None:
         """Return once the robot is ready for this attempt (or a stop was requested)."""
@@ -101,18 +123,37 @@ class Console(Operator):
         self.review_s, self.use_button = review_s, use_button
         self.out = out or sys.stdout
         self.paused = False
+        self.waiting = ""      # the label of the attempt ready() waits for ('' when not waiting)
+        self.reviewing = ""    # the label of the attempt in its review window ('' when none is)
+        self.review_ends = 0.0  # time.monotonic() at which the review window closes
         self._note = ""
-        self._lines: queue.Queue[str | None] = queue.Queue()
+        self._lines: queue.Queue[tuple[str, str | None] | None] = queue.Queue()
         reader = threading.Thread(target=self._read, args=(stream or sys.stdin,), daemon=True, name="gaitlab-console")
         reader.start()
 
     def _read(self, stream: TextIO) -> None:
         for line in iter(stream.readline, ""):
-            self._lines.put(line.strip())
+            self._lines.put((line.strip(), None))
         self._lines.put(None)  # end of input
 
     def say(self, text: str) -> None:
-        print(text, file=self.out, flush=True)
+        with contextlib.suppress(OSError, ValueError):  # a closed terminal does not stop the run
+            print(text, file=self.out, flush=True)
+        self.changed(text)
+
+    def submit(self, line: str, for_label: str) -> str:
+        """Queue ``line`` as if typed, for the attempt ``for_label`` (refused at once when that is
+        plainly not the one waiting or in review; checked again when the line is read)."""
+        line = line.strip()
+        word = line.partition(" ")[0]
+        if word not in ("", "i", "n", "p", "r", "q"):
+            return f"unknown action {line!r}"
+        current = self.reviewing if word == "i" else (self.waiting if line == "" else "")
+        if word in ("", "i") and for_label != current:
+            return _stale_reason(line, for_label, current)
+        self.say(f"[page] {line or 'Enter'} (for {for_label or '-'})")
+        self._lines.put((line, for_label))
+        return ""
 
     # ------------------------------------------------------------------ before an attempt
 
@@ -123,14 +164,34 @@ class Console(Operator):
         self.say(f"[ready] {_status(upcoming)}:{again} reset the robot, then press Enter"
                  f"{' or its button' if self.use_button else ''} (p pause, q quit, n NOTE)")
         button = _Button(self, upcoming.button) if self.use_button else None
-        while not self.stop_requested:
-            line = self._next(POLL_S)
-            if line is None:
-                if not self.paused and button is not None and button.pressed():
+        self.waiting = upcoming.label
+        self.changed()
+        try:
+            while not self.stop_requested:
+                item = self._next(POLL_S)
+                if item is None:
+                    if not self.paused and button is not None and button.pressed():
+                        return
+                    continue
+                line, target = item
+                if self._stale(line, target, upcoming.label, "i"):
+                    continue
+                if self._command(line) and not self.paused:
                     return
-                continue
-            if self._command(line) and not self.paused:
-                return
+        finally:
+            self.waiting = ""
+            self.changed()
+
+    def _stale(self, line: str, target: str | None, current: str, closed: str) -> bool:
+        """Whether a page's line is for another attempt than ``current`` (so it is refused);
+        ``closed`` is the word whose window is not open now. Terminal lines are never stale."""
+        word = line.partition(" ")[0]
+        if target is None or word not in ("", "i", "n"):
+            return False
+        if word == closed or target != current:
+            self.say(f"[stale] {_stale_reason(line, target, current if word != closed else '')}")
+            return True
+        return False
 
     def _command(self, line: str) -> bool:
         """Act on one line; True when it means 'ready'."""
@@ -150,7 +211,7 @@ class Console(Operator):
             self.say(f"[?] {line!r}: Enter, i [REASON], n TEXT, p, r or q")
         return False
 
-    def _next(self, timeout: float) -> str | None:
+    def _next(self, timeout: float) -> tuple[str, str | None] | None:
         try:
             line = self._lines.get(timeout=timeout)
         except queue.Empty:
@@ -170,17 +231,26 @@ class Console(Operator):
         what = f"{event.label.removesuffix(f' attempt {event.attempt}')} attempt {event.attempt}"
         self.say(f"[review] {what}: {fitness}, {event.outcome.value}"
                  f"{' (' + event.reason + ')' if event.reason else ''}; {offer}")
-        invalid = self._review_window()
+        self.reviewing, self.review_ends = event.label, time.monotonic() + self.review_s
+        self.changed()
+        try:
+            invalid = self._review_window(event.label)
+        finally:
+            self.reviewing = ""
+            self.changed()
         note, self._note = self._note, ""
         if invalid is not None:
             self.say(f"[invalid] {event.label}: {invalid or 'marked invalid'}")
         return Verdict(invalid, note)
 
-    def _review_window(self) -> str | None:
-        deadline = time.monotonic() + self.review_s
+    def _review_window(self, label: str) -> str | None:
+        deadline = self.review_ends
         while time.monotonic() < deadline and not self.stop_requested:
-            line = self._next(min(POLL_S, max(0.0, deadline - time.monotonic())))
-            if line is None:
+            item = self._next(min(POLL_S, max(0.0, deadline - time.monotonic())))
+            if item is None:
+                continue
+            line, target = item
+            if self._stale(line, target, label, ""):
                 continue
             word, _, rest = line.partition(" ")
             if word == "i":
@@ -224,6 +294,13 @@ class _Button:
             self.console.say("[button] the robot's button is down: release it, then press it (or press Enter)")
         self.seen_up = self.seen_up or not down
         return False
+
+
+def _stale_reason(line: str, for_label: str, current: str) -> str:
+    what = "mark invalid" if line.startswith("i") else ("ready" if line == "" else repr(line))
+    now = f"{current} is" if current else "no attempt is"
+    window = "in review" if line.startswith("i") else "waiting"
+    return f"{what} for {for_label or '-'} refused: {now} {window} now (the page was stale)"
 
 
 def _status(upcoming: Upcoming) -> str:

@@ -35,7 +35,7 @@ from gaitlab.operator import Operator
 from gaitlab.recording import Record, RecordedEvent, Recorder, read_record, sync_folder
 from gaitlab.registry import Registry
 from gaitlab.runfolder import command_line, find_record, locked
-from gaitlab.runner import Progress, Run
+from gaitlab.runner import Progress, Run, Watch
 from gaitlab.summary import RunSummary
 
 RESUME_METADATA = "resume"
@@ -54,12 +54,13 @@ def load_run(path: Path, registry: Registry, overrides: Sequence[str] = ()) -> t
 
 def resume(run: str | Path, registry: Registry, overrides: Sequence[str] = (), progress: Progress | None = None,
            operator: Callable[[RunPlan], Operator] | None = None, say: Callable[[str], None] | None = None,
-           label: str = "") -> RunSummary:
+           label: str = "", watch: Watch | None = None) -> RunSummary:
     """Continue the run in ``run`` to its budget (``budget=N`` among the overrides extends it).
 
     ``operator`` makes the operator (console) for the rebuilt plan; none by default. ``progress``
     is called after each attempt unless the run's config (or an override) says live=false.
-    ``say`` receives what the reading found wrong with the record (stderr by default).
+    ``say`` receives what the reading found wrong with the record (stderr by default); ``watch``
+    is told of the run (its recorded trials) as it starts and of each new attempt.
     """
     path = find_record(run)
     with locked(path.parent, command_line()):
@@ -68,7 +69,8 @@ def resume(run: str | Path, registry: Registry, overrides: Sequence[str] = (), p
             raise ConfigError(f"{path} is the record of `gaitlab play`, not of a run; resume the run it played")
         cont = _continuation(path, record, plan)
         quiet = console.log_progress  # live=false: the lines go to the run's log only
-        worker = Run(plan, path.parent, progress if plan.live else quiet, operator(plan) if operator else None, label)
+        worker = Run(plan, path.parent, progress if plan.live else quiet, operator(plan) if operator else None, label,
+                     watch)
         reopen = _Reopen(path, record, cont, lambda: _metadata(record, worker.metadata(), plan, cont, overrides),
                          say or _stderr)
         return worker.resume(record.events, cont, reopen)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import logging
 import math
 import platform
 import time
@@ -44,6 +45,9 @@ from gaitlab.trials import Measured, TrialExecutor
 POLICY_TOLERANCE = 1e-9
 
 Progress = Callable[[TrialEvent, Status], None]
+#: told of the run as it starts (None) and of each attempt once it is recorded (the live view)
+Watch = Callable[["Run", "Measured | None"], None]
+LOG = logging.getLogger("gaitlab")
 
 
 class _Stop(Exception):
@@ -116,8 +120,9 @@ class Run:
     """One optimisation run (or ``gaitlab play``): the plugins, the recorder and the loop."""
 
     def __init__(self, run_plan: RunPlan, out_dir: Path, progress: Progress | None = None,
-                 operator: Operator | None = None, label: str = ""):
+                 operator: Operator | None = None, label: str = "", watch: Watch | None = None):
         self.plan = run_plan
+        self.watch = watch
         self.out_dir = Path(out_dir)
         self.progress = progress
         self.operator = operator or Operator()
@@ -203,6 +208,7 @@ class Run:
         try:
             with open_record() as recorder:
                 self._rest(0.0)
+                self._watched(None)
                 yield recorder
         finally:
             self.robot.close()
@@ -285,8 +291,19 @@ class Run:
         recorder.write(measured.event, measured.telemetry)
         if self.progress:
             self.progress(measured.event, self.status())
+        self._watched(measured)
         if not measured.interrupted:
             self._rest(self.plan.protocol.rest_s)
+
+    def _watched(self, measured: Measured | None) -> None:
+        """Tell the watcher; a watcher that fails is logged and the run goes on."""
+        if self.watch is None:
+            return
+        try:
+            self.watch(self, measured)
+        except Exception:
+            LOG.exception("the live view failed on %s; the run goes on",
+                          measured.event.label if measured else "the run's start")
 
     def _rest(self, seconds: float) -> None:
         try:
@@ -459,7 +476,9 @@ def _diverged(number: int, name: str, asked: np.ndarray, recorded: np.ndarray) -
 
 
 def run(cfg: Any, registry: Registry, out_dir: Path, progress: Progress | None = None,
-        operator: Callable[[RunPlan], Operator] | None = None, label: str = "") -> RunSummary:
-    """Plan and execute a run from a composed config (``operator`` makes its operator from the plan)."""
+        operator: Callable[[RunPlan], Operator] | None = None, label: str = "",
+        watch: Watch | None = None) -> RunSummary:
+    """Plan and execute a run from a composed config (``operator`` makes its operator from the plan,
+    ``watch`` is told of each recorded attempt)."""
     run_plan = plan(cfg, registry)
-    return Run(run_plan, out_dir, progress, operator(run_plan) if operator else None, label).execute()
+    return Run(run_plan, out_dir, progress, operator(run_plan) if operator else None, label, watch).execute()

@@ -190,6 +190,25 @@ class ConsoleConfig:
 
 
 @dataclass
+class WebConfig:
+    """The live page of a run (:mod:`gaitlab.web`): trials, fitness, the operator's buttons."""
+
+    enabled: bool = setting(False, help="serve the run's live page (the URL is printed at start)")
+    host: str = setting("127.0.0.1", help="address to listen on; any but a loopback one (0.0.0.0: the lab "
+                                          "network) needs the token printed in the URL")
+    port: int = setting(8765, low=0, high=65535, help="port to listen on (0: any free port)")
+
+
+@dataclass
+class FoxgloveConfig:
+    """A live stream of the record's topics to Foxglove (:mod:`gaitlab.foxglove`)."""
+
+    enabled: bool = setting(False, help="stream the run live to Foxglove over its WebSocket protocol")
+    host: str = setting("127.0.0.1", help="address the Foxglove WebSocket server listens on")
+    port: int = setting(8766, low=0, high=65535, help="port of the Foxglove WebSocket server (0: any free port)")
+
+
+@dataclass
 class RunConfig:
     """The top level of a gaitlab run; the four plugin groups are filled by Hydra."""
 
@@ -213,11 +232,13 @@ class RunConfig:
     exploits: ExploitConfig = field(default_factory=ExploitConfig)
     retest: RetestConfig = field(default_factory=RetestConfig)
     console: ConsoleConfig = field(default_factory=ConsoleConfig)
+    web: WebConfig = field(default_factory=WebConfig)
+    foxglove: FoxgloveConfig = field(default_factory=FoxgloveConfig)
 
 
 def check_run_config(config: RunConfig) -> None:
     """Check the run-level settings (plugin settings are checked by their plugins' schemas)."""
-    for section in ("protocol", "outcomes", "exploits", "retest", "console"):
+    for section in ("protocol", "outcomes", "exploits", "retest", "console", "web", "foxglove"):
         check_config(getattr(config, section), section)
     for key in ("budget", "seed", "budget_minutes", "operator", "limits"):
         meta = {f.name: f.metadata for f in dataclasses.fields(RunConfig)}[key]

@@ -1,0 +1,215 @@
+// gaitlab's live page: draws the state the server pushes (server-sent events) and sends the
+// operator's buttons as actions, each naming the trial it is for.
+"use strict";
+
+const params = new URLSearchParams(location.search);
+const token = params.get("token") || "";
+const csrf = document.querySelector('meta[name="gaitlab-csrf"]').content;
+let chosenJob = params.get("job") || "";
+let last = null;          // the last state received
+let charts = {};          // uPlot instances by element id
+let quitArmed = 0;        // the time Quit was first tapped (a second tap within 3 s quits)
+
+function api(path, extra) {
+  const q = new URLSearchParams(extra || {});
+  if (token) q.set("token", token);
+  if (chosenJob) q.set("job", chosenJob);
+  return `${path}?${q}`;
+}
+
+function $(id) { return document.getElementById(id); }
+function clock(s) {
+  s = Math.max(0, Math.round(s || 0));
+  const h = Math.floor(s / 3600), m = Math.floor(s / 60) % 60, sec = s % 60;
+  return `${h}:${String(m).padStart(2, "0")}:${String(sec).padStart(2, "0")}`;
+}
+function num(v, digits = 1) { return v === null || v === undefined ? "-" : Number(v).toFixed(digits); }
+function esc(text) { return String(text).replace(/[&<>"]/g, c => ({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"}[c])); }
+
+// ------------------------------------------------------------------ charts
+
+function chart(id, series, data, xLabel) {
+  const el = $(id);
+  const width = Math.max(280, el.clientWidth || 400);
+  if (!charts[id] || charts[id].series.length !== series.length + 1) {
+    if (charts[id]) charts[id].destroy();
+    el.innerHTML = "";
+    charts[id] = new uPlot({width, height: 240, scales: {x: {time: false}},
+                            axes: [{label: xLabel}, {}], series: [{label: xLabel}, ...series]}, data, el);
+  } else {
+    charts[id].setData(data);
+  }
+}
+
+const points = (label, stroke, size) => ({label, stroke, fill: stroke, paths: () => null, points: {show: true, size}});
+
+function drawFitness(rows) {
+  const trials = rows.filter(r => r.kind === "trial");
+  const x = trials.map(r => r.number);
+  const told = trials.map(r => r.told);
+  let best = null;
+  const bestSoFar = told.map(v => (v === null ? best : (best = best === null ? v : Math.max(best, v))));
+  const finite = told.filter(v => v !== null);
+  const floor = finite.length ? Math.min(...finite) : 0;
+  // as the report marks them: penalised trials also at their measured value, unmeasured on the axis
+  const penalised = trials.map(r => (r.penalised ? r.fitness : null));
+  const unmeasured = trials.map(r => (r.measured ? null : floor));
+  chart("fitness", [points("told", "#1f77b4", 7), {label: "best told so far", stroke: "#ff7f0e", width: 2, spanGaps: true},
+                    points("measured, penalised", "#d62728", 9), points("not measured", "#7f7f7f", 9)],
+        [x, told, bestSoFar, penalised, unmeasured], "trial");
+}
+
+function drawEncoder(encoder) {
+  $("encoder-of").textContent = encoder ? `(${encoder.label})` : "";
+  if (!encoder) return;
+  chart("encoder", [{label: "left", stroke: "#2ca02c"}, {label: "right", stroke: "#9467bd"}],
+        [encoder.t_s, encoder.left, encoder.right], "s");
+}
+
+// ------------------------------------------------------------------ tables
+
+function table(id, header, rows) {
+  $(id).innerHTML = (header ? `<tr>${header.map(h => `<th>${esc(h)}</th>`).join("")}</tr>` : "") +
+    rows.map(r => `<tr>${r.map(c => `<td>${esc(c)}</td>`).join("")}</tr>`).join("");
+}
+
+function drawPick(job) {
+  const rec = job.recommendation, lead = job.leading;
+  const pick = rec || lead;
+  $("pick-title").textContent = rec ? `Recommendation (${rec.basis}, fitness ${num(rec.estimate)})`
+    : lead ? `Leading policy: trial ${lead.number}, fitness ${num(lead.fitness)} (best told as measured)` : "Leading policy";
+  const physical = pick ? pick.physical : {};
+  table("pick", null, Object.entries(physical).map(([k, v]) => [k, `${num(v, 2)} ${job.units[k] || ""}`]));
+}
+
+function drawTrials(rows) {
+  const body = $("trials").querySelector("tbody");
+  body.innerHTML = rows.slice().reverse().slice(0, 200).map(r => {
+    const flagged = r.outcome !== "ok";
+    const outcome = flagged ? `${r.outcome} -> ${r.action}${r.reason ? ": " + r.reason : ""}` : r.outcome;
+    return `<tr data-testid="trial-row" data-kind="${esc(r.kind)}" data-number="${r.number}" data-outcome="${esc(r.outcome)}"` +
+      ` class="${flagged ? "flagged" : ""}"><td>${esc(r.label)}</td><td>${num(r.fitness)}</td><td>${num(r.told)}</td>` +
+      `<td>${num(r.best)}</td><td>${esc(outcome)}</td><td>${esc(r.note)}</td></tr>`;
+  }).join("");
+}
+
+function drawGrid(grid) {
+  $("grid-box").hidden = !grid.length;
+  if (!grid.length) return;
+  const gaits = [...new Set(grid.map(c => c.gait))].sort(), optimisers = [...new Set(grid.map(c => c.optimiser))].sort();
+  const cell = (o, g) => grid.filter(c => c.optimiser === o && c.gait === g)
+    .map(c => `${num(c.best)} (${c.done}/${c.budget})`).join(", ") || "-";
+  table("grid", ["optimiser \\ gait", ...gaits], optimisers.map(o => [o, ...gaits.map(g => cell(o, g))]));
+}
+
+// ------------------------------------------------------------------ the operator
+
+function drawOperator(state) {
+  const job = state.job, op = job ? job.operator : {};
+  const acting = state.actions && job.state === "running";
+  const console_ = acting && op.console;
+  const ready = $("ready"), invalid = $("invalid");
+  ready.disabled = !(console_ && op.waiting && !op.paused);
+  ready.textContent = op.waiting ? `Ready: ${op.waiting}` : "Ready";
+  ready.dataset.for = op.waiting || "";
+  invalid.disabled = !(console_ && op.reviewing);
+  invalid.dataset.for = op.reviewing || "";
+  invalid.dataset.until = op.reviewing ? String(Date.now() / 1000 + op.review_left_s) : "";
+  $("pause").disabled = !(console_ && !op.paused);
+  $("resume").disabled = !(console_ && op.paused);
+  $("quit").disabled = !(acting && !op.stopping);
+  $("addnote").disabled = !(console_ && (op.waiting || op.reviewing));
+  $("addnote").dataset.for = op.reviewing || op.waiting || "";
+  for (const id of ["pause", "resume", "quit"]) $(id).dataset.for = op.reviewing || op.waiting || "";
+  let wait = "";
+  if (!state.actions) wait = job && job.state !== "running" ? "" : "watching only: the run's own terminal acts";
+  else if (op.stopping) wait = `stopping: ${op.stopping}`;
+  else if (op.paused) wait = "paused: Resume goes on";
+  else if (op.reviewing) wait = `${op.reviewing} is in its review window`;
+  else if (op.waiting) wait = `reset the robot for ${op.waiting}, then Ready`;
+  else if (acting && !op.console) wait = "no operator console (operator=on gives one): only Quit acts";
+  $("waiting").textContent = wait;
+  tickReview();
+}
+
+function tickReview() {
+  const invalid = $("invalid");
+  if (!invalid.dataset.for) { invalid.textContent = "Mark invalid"; return; }
+  const left = Math.max(0, Number(invalid.dataset.until) - Date.now() / 1000);
+  invalid.textContent = `Mark ${invalid.dataset.for} invalid (${left.toFixed(0)} s)`;
+}
+
+async function act(button) {
+  const action = button.dataset.action;
+  if (action === "quit" && Date.now() - quitArmed > 3000) {
+    quitArmed = Date.now();
+    button.textContent = "Tap again to quit";
+    setTimeout(() => { button.textContent = "Quit (resumable)"; }, 3000);
+    return;
+  }
+  const text = action === "invalid" ? $("reason").value : action === "note" ? $("note").value : "";
+  const body = {job: last && last.job ? last.job.label : "", action, for: button.dataset.for || "", text};
+  const said = $("said");
+  try {
+    const response = await fetch(api("api/action"), {method: "POST", body: JSON.stringify(body),
+      headers: {"Content-Type": "application/json", "X-CSRF-Token": csrf}});
+    const answer = await response.json();
+    said.className = response.ok ? "said" : "said error";
+    said.textContent = response.ok ? `sent: ${action} for ${body.for || "the run"}` : answer.error;
+    if (response.ok && action === "invalid") $("reason").value = "";
+    if (response.ok && action === "note") $("note").value = "";
+  } catch (err) {
+    said.className = "said error";
+    said.textContent = `not sent: ${err}`;
+  }
+}
+
+// ------------------------------------------------------------------ the whole page
+
+function render(state) {
+  last = state;
+  const job = state.job;
+  const select = $("jobs");
+  select.hidden = state.jobs.length < 2;
+  if (select.options.length !== state.jobs.length) {
+    select.innerHTML = state.jobs.map(j => `<option>${esc(j)}</option>`).join("");
+  }
+  if (!job) { $("state").textContent = "no job yet"; return; }
+  select.value = job.label;
+  $("title").textContent = job.label || job.folder || "gaitlab";
+  $("state").textContent = job.state;
+  $("state").className = `badge ${job.state.split(":")[0]}`;
+  $("trial").textContent = `${job.done} of ${job.budget}`;
+  $("robot").textContent = num(job.robot_minutes, 2);
+  $("best").textContent = num(job.best);
+  tickClock();
+  drawOperator(state);
+  drawFitness(job.rows);
+  drawEncoder(job.encoder);
+  drawPick(job);
+  table("flagged", ["#", "outcome", "told", "reason"],
+        job.flagged.map(f => [f.number, `${f.outcome} -> ${f.action}`, num(f.told), f.reason]));
+  drawTrials(job.rows);
+  drawGrid(state.grid);
+  $("feed").textContent = job.feed.map(l => `${new Date(l.at * 1000).toLocaleTimeString()}  ${l.text}`).join("\n");
+}
+
+function tickClock() {
+  const job = last && last.job;
+  if (!job) return;
+  const since = job.state === "running" ? Date.now() / 1000 - job.stamped : 0;
+  $("elapsed").textContent = clock(job.elapsed_s + since);
+  $("eta").textContent = job.state === "running" ? clock(job.eta_s - since) : "-";
+}
+
+function connect() {
+  const source = new EventSource(api("api/stream"));
+  source.onmessage = e => render(JSON.parse(e.data));
+  source.onerror = () => { $("state").textContent = "reconnecting"; };
+}
+
+document.querySelectorAll("button[data-action]").forEach(b => b.addEventListener("click", () => act(b)));
+$("jobs").addEventListener("change", e => { chosenJob = e.target.value; location.search = new URLSearchParams({...(token ? {token} : {}), job: chosenJob}); });
+setInterval(() => { tickClock(); tickReview(); }, 500);
+fetch(api("api/state")).then(r => r.json()).then(render).catch(() => {});
+connect();
