@@ -8,7 +8,8 @@ no WebSocket protocol to keep alive through a phone's sleep, and EventSource rec
 
 Access: on a loopback address the page is open to this machine only (and a request whose Host
 is not a loopback name is refused, so a web page elsewhere cannot reach it by DNS rebinding).
-On any other address every request needs the token printed in the URL (``?token=...``); without
+On any other address every request needs the token printed in the URL (``?token=...``, kept by
+the page as a same-site cookie for its own scripts); without
 it the answer is 403 and nothing changes. Every action also needs the page's CSRF token in a
 header, which a cross-site form cannot send, and an ``Origin`` (when the browser sends one) of
 the page's own host. A failing request is logged; nothing the server does reaches the run.
@@ -24,6 +25,7 @@ import logging
 import secrets
 import socket
 import threading
+import time
 from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any
@@ -46,6 +48,7 @@ ASSETS = {"app.js": "text/javascript", "app.css": "text/css", "uPlot.iife.min.js
           "uPlot.min.css": "text/css"}
 #: how often an open event stream looks for a change (s), and sends a keep-alive when nothing changed
 STREAM_POLL_S, KEEPALIVE_S = 0.1, 15.0
+TOKEN_COOKIE = "gaitlab_token"
 LOOPBACK_NAMES = {"localhost", "127.0.0.1", "::1"}
 #: the page's buttons as console lines (``gaitlab.operator.Console``); the text follows ``i`` and ``n``
 ACTIONS = {"ready": "", "invalid": "i", "pause": "p", "resume": "r", "quit": "q", "note": "n"}
@@ -74,6 +77,7 @@ class Page:
         self.current = ""               # the job a page shows first: the latest one
         self._server: Any = None
         self._thread: threading.Thread | None = None
+        self._sent: dict[int, tuple[int, ...]] = {}  # open event stream -> the versions it last sent
 
     # ------------------------------------------------------------------ jobs
 
@@ -134,7 +138,13 @@ class Page:
         except BaseException:  # the page is gone; the run is not
             LOG.exception("the live page's server stopped")
 
-    def stop(self) -> None:
+    def stop(self, linger_s: float = 2.0) -> None:
+        """Stop serving, once every open page has been sent the last state (for at most ``linger_s``),
+        so a page shows how the run ended."""
+        deadline = time.monotonic() + linger_s
+        while self._server is not None and time.monotonic() < deadline and \
+                any(sent != self.versions() for sent in list(self._sent.values())):
+            time.sleep(STREAM_POLL_S / 2)
         if self._server is not None:
             self._server.should_exit = True
         if self._thread is not None:
@@ -151,7 +161,8 @@ class Page:
     def _refused(self, request: Request) -> str:
         """Why a request may not be answered ('' when it may)."""
         if self.token:
-            given = request.query_params.get("token") or request.headers.get("x-gaitlab-token", "")
+            given = (request.query_params.get("token") or request.headers.get("x-gaitlab-token")
+                     or request.cookies.get(TOKEN_COOKIE, ""))
             if not hmac.compare_digest(given.encode(), self.token.encode()):
                 return "gaitlab: this page needs the token printed with its URL (?token=...)\n"
             return ""
@@ -162,7 +173,10 @@ class Page:
 
     async def _index(self, request: Request) -> Response:
         html = (STATIC / "index.html").read_text().replace("{{csrf}}", self.csrf)
-        return HTMLResponse(html, headers={"Cache-Control": "no-store"})
+        response = HTMLResponse(html, headers={"Cache-Control": "no-store"})
+        if self.token:  # the page's own scripts and styles then load without the token in their URLs
+            response.set_cookie(TOKEN_COOKIE, self.token, httponly=True, samesite="strict")
+        return response
 
     async def _asset(self, request: Request) -> Response:
         name = request.path_params["name"]
@@ -171,28 +185,32 @@ class Page:
         return FileResponse(STATIC / name, media_type=ASSETS[name])
 
     async def _state(self, request: Request) -> Response:
-        state = await asyncio.to_thread(self.state, request.query_params.get("job"))
+        state = self.state(request.query_params.get("job"))
         return JSONResponse(state, headers={"Cache-Control": "no-store"})
 
     async def _stream(self, request: Request) -> Response:
         label = request.query_params.get("job")
 
         async def events() -> AsyncIterator[str]:
-            seen: tuple[int, ...] = ()
-            quiet = 0.0
-            while not self._server.should_exit:
-                if self.refresh is not None:
-                    await asyncio.to_thread(self.refresh)
-                versions = self.versions()
-                if versions != seen:
-                    seen, quiet = versions, 0.0
-                    state = await asyncio.to_thread(self.state, label)
-                    yield f"data: {json.dumps(state)}\n\n"
-                elif quiet >= KEEPALIVE_S:
-                    quiet = 0.0
-                    yield ": keep-alive\n\n"
-                await asyncio.sleep(STREAM_POLL_S)
-                quiet += STREAM_POLL_S
+            stream, quiet = id(request), 0.0
+            self._sent[stream] = ()
+            try:
+                while not self._server.should_exit:
+                    if self.refresh is not None:
+                        self.refresh()
+                    versions = self.versions()
+                    if versions != self._sent[stream]:
+                        quiet = 0.0
+                        state = self.state(label)
+                        yield f"data: {json.dumps(state)}\n\n"
+                        self._sent[stream] = versions
+                    elif quiet >= KEEPALIVE_S:
+                        quiet = 0.0
+                        yield ": keep-alive\n\n"
+                    await asyncio.sleep(STREAM_POLL_S)
+                    quiet += STREAM_POLL_S
+            finally:
+                self._sent.pop(stream, None)
 
         return StreamingResponse(events(), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"})
