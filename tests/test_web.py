@@ -138,33 +138,32 @@ def ready(tab: object, label: str) -> None:
     tab.locator(f'#ready[data-for="{label}"]:enabled').click()
 
 
-OPERATED = ("optimiser=random", "operator=on", "console.review_s=1.5", "outcomes.invalid.retries=0",
-            "web.enabled=true", "web.port=0")
+OPERATED = ("optimiser=random", "operator=on", "outcomes.invalid.retries=0", "web.enabled=true", "web.port=0")
 
 
 def test_the_page_shows_each_trial_and_marks_the_one_it_names_invalid_in_the_record(outside: Path, page: object):
-    run = Gaitlab("budget=4", *OPERATED, "hydra.run.dir=run", cwd=outside)
+    run = Gaitlab("budget=3", *OPERATED, "console.review_s=1.2", "hydra.run.dir=run", cwd=outside)
     try:
         url = run.url()
         assert url.startswith("http://127.0.0.1:") and "token" not in url  # loopback by default: no token
         page.goto(url)
         csrf = page.locator('meta[name="gaitlab-csrf"]').get_attribute("content")
-        for number in range(1, 5):
+        for number in range(1, 4):
             if number == 3:  # a note typed at the terminal shows on the page and lands on trial 3
-                page.locator('#addnote[data-for="trial 3/4"]:enabled').wait_for()
+                page.locator('#addnote[data-for="trial 3/3"]:enabled').wait_for()
                 run.type("n battery swapped")
                 page.locator("#feed", has_text="[note] battery swapped").wait_for()
                 # a page that still thinks trial 2 is in review cannot mark it now
                 code, text = request(f"{url}api/action", {"job": state_of(url)["job"]["label"], "action": "invalid",
                                                           "for": "trial 2"}, {"X-CSRF-Token": csrf})
                 assert code == 409 and "refused" in text, text
-            ready(page, f"trial {number}/4")
+            ready(page, f"trial {number}/3")
             if number == 2:
                 page.fill("#reason", "slipped off the mat")
                 page.locator('#invalid[data-for="trial 2"]:enabled').click()
                 page.locator("#said", has_text="sent: invalid for trial 2").wait_for()
             trial_row(page, number).wait_for()  # shown before the next trial is even started
-            assert page.locator("#trial").inner_text() == f"{number} of 4"
+            assert page.locator("#trial").inner_text() == f"{number} of 3"
         assert run.finish() == 0, run.output
     finally:
         run.stop()
@@ -172,16 +171,16 @@ def test_the_page_shows_each_trial_and_marks_the_one_it_names_invalid_in_the_rec
     assert "[page] i slipped off the mat (for trial 2)" in run.output   # the page's action on the terminal
     assert "[invalid] trial 2: slipped off the mat" in run.output
     trials = read_record(outside / "run" / "trials.mcap").trials
-    assert [t.event.number for t in trials] == [1, 2, 3, 4]
+    assert [t.event.number for t in trials] == [1, 2, 3]
     marked = trials[1].event
     assert (marked.outcome, marked.stage, marked.reason) == (Outcome.INVALID, Stage.OPERATOR,
                                                                "operator: slipped off the mat")
-    assert [t.event.outcome for t in trials if t.event.number != 2] == [Outcome.OK] * 3
+    assert [t.event.outcome for t in trials if t.event.number != 2] == [Outcome.OK] * 2
     assert trials[2].event.note == "battery swapped"
 
 
 def test_on_the_lab_network_a_request_without_the_token_is_refused_and_changes_nothing(outside: Path, page: object):
-    run = Gaitlab("budget=3", *OPERATED, "web.host=0.0.0.0", "hydra.run.dir=run", cwd=outside)
+    run = Gaitlab("budget=3", *OPERATED, "console.review_s=0", "web.host=0.0.0.0", "hydra.run.dir=run", cwd=outside)
     try:
         url = on_loopback(run.url())
         token = re.search(r"\?token=([\w-]+)$", url).group(1)
@@ -236,23 +235,20 @@ def test_a_resumed_runs_page_carries_on_from_its_record(outside: Path, page: obj
 def test_gaitlab_serve_shows_a_finished_run_and_a_sweeps_grid(outside: Path, page: object):
     sweep = run_gaitlab("-m", "optimiser=random,hillclimb", "budget=3", "hydra.sweep.dir=sweep", cwd=outside)
     assert sweep.code == 0, sweep.stderr
-    served = Gaitlab("serve", "sweep/0", "--port", "0", cwd=outside)
+    served = Gaitlab("serve", "sweep", "--port", "0", cwd=outside)
     try:
-        page.goto(served.url())
+        url = served.url()
+        page.goto(url)
+        grid = page.locator("#grid")
+        grid.locator("td", has_text="hillclimb").wait_for()
+        assert grid.locator("td", has_text="random").count() == 1
+        assert grid.locator("th", has_text="interp4").count() == 1
+        page.goto(f"{url}?job=0")  # one job of the sweep: a finished run
         for number in (1, 2, 3):
             trial_row(page, number).wait_for()
         assert page.locator("#state").inner_text() == "finished"
         assert page.locator("#trial").inner_text() == "3 of 3"
         assert page.locator("#pick-title").inner_text().startswith("Recommendation")
         assert page.locator("#ready").is_disabled() and page.locator("#quit").is_disabled()  # a record takes no actions
-    finally:
-        served.stop()
-    served = Gaitlab("serve", "sweep", "--port", "0", cwd=outside)
-    try:
-        page.goto(served.url())
-        grid = page.locator("#grid")
-        grid.locator("td", has_text="hillclimb").wait_for()
-        assert grid.locator("td", has_text="random").count() == 1
-        assert grid.locator("th", has_text="interp4").count() == 1
     finally:
         served.stop()

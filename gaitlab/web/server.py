@@ -147,6 +147,7 @@ class Page:
             time.sleep(STREAM_POLL_S / 2)
         if self._server is not None:
             self._server.should_exit = True
+            self._server.force_exit = True  # every open page has had the last state: no need to wait for them
         if self._thread is not None:
             self._thread.join(timeout=3)
 
