@@ -406,6 +406,7 @@ class Run:
         motion = robot.motion()
         return {
             "gaitlab": {"version": gaitlab.__version__, "format": FORMAT, "python": platform.python_version(),
+                        "samples": json.dumps(self._samples()),
                         "seed": str(self.plan.seed), "budget": str(self.plan.budget),
                         "protocol": json.dumps(dataclasses.asdict(self.plan.protocol))},
             "config": {"yaml": self.plan.config_yaml},
@@ -419,6 +420,12 @@ class Run:
                       "gaitlab.joint_limits": json.dumps(robot.joint_limits()),
                       "gaitlab.motion": json.dumps(dataclasses.asdict(motion) if motion else None)},
         }
+
+
+    def _samples(self) -> bool:
+        """Whether the record gets per-sample topics for Foxglove (``foxglove.samples``)."""
+        wanted = self.settings.foxglove.samples
+        return wanted == "on" or (wanted == "auto" and not self.robot.simulator)
 
 
 class Retester:

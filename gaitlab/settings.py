@@ -206,6 +206,10 @@ class FoxgloveConfig:
     enabled: bool = setting(False, help="stream the run live to Foxglove over its WebSocket protocol")
     host: str = setting("127.0.0.1", help="address the Foxglove WebSocket server listens on")
     port: int = setting(8766, low=0, high=65535, help="port of the Foxglove WebSocket server (0: any free port)")
+    samples: str = setting("auto", choices=("auto", "on", "off"),
+                           help="per-sample topics in the record (/encoder/sample, /tf, /scene) for Foxglove's "
+                                "Plot and 3D panels: auto = on for robots that are not simulators (they cost "
+                                "a simulated trial more than its physics)")
 
 
 @dataclass

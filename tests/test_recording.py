@@ -41,7 +41,7 @@ def event(number: int, tel: Telemetry, kind: Kind = Kind.TRIAL) -> TrialEvent:
 
 
 METADATA = {"config": {"yaml": "budget: 3\n"}, "plugins": {"gait": "interp4 (gaitlab 0.1.0)"},
-            "gaitlab": {"format": "2"}}
+            "gaitlab": {"format": "2", "samples": "true"}}
 
 
 def write(path: Path, n: int, finish: bool = True, offsets: list[int] | None = None) -> list[Telemetry]:
@@ -79,8 +79,10 @@ def test_official_reader_sees_one_message_per_trial_and_json_schemas(tmp_path):
         topics = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
         trials = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/trial"])]
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
-    assert set(topics) == {"/trial", "/echo", "/command", "/encoder", "/signal/pose", "/recommendation"}
+    assert set(topics) == {"/trial", "/echo", "/command", "/encoder", "/signal/pose", "/recommendation",
+                           "/encoder/sample", "/tf", "/scene"}
     assert all(s.encoding == "jsonschema" for s in topics.values())
+    assert topics["/tf"].name == "foxglove.FrameTransform" and topics["/scene"].name == "foxglove.SceneUpdate"
     assert [(t["kind"], t["number"]) for t in trials] == [("trial", 1), ("trial", 2), ("trial", 3)]
     assert metadata["config"]["yaml"] == metadata["config.copy"]["yaml"] == "budget: 3\n"
     assert metadata["plugins"]["gait"] == "interp4 (gaitlab 0.1.0)"
@@ -110,9 +112,38 @@ def test_every_message_validates_against_its_own_schema(tmp_path):
         retest.retest, retest.action, retest.told = RetestOf("trial 1", 1, 1), Action.NONE, None
         recorder.write(retest, tels[2])
         recorder.write_recommendation(RecommendationMessage([0.25, 0.5], {"a": 45.0}, math.nan, "best observed", 1))
-    assert validate_every_message(path) == 4 + 3 + 2 + 4 + 1  # events, echoes, telemetry, recommendation
+    samples = 2 * (60 + 60 + 1)  # two attempts with telemetry: encoder samples, pose transforms, a scene
+    assert validate_every_message(path) == 4 + 3 + 2 + 4 + 1 + samples  # events, echoes, telemetry, recommendation
     assert set(schemas()) == {"gaitlab.TrialEvent", "gaitlab.Command", "gaitlab.Encoder", "gaitlab.Signal",
-                              "gaitlab.Recommendation"}
+                              "gaitlab.Recommendation", "gaitlab.EncoderSample", "foxglove.FrameTransform",
+                              "foxglove.SceneUpdate"}
+
+
+def test_per_sample_topics_play_the_encoders_and_the_pose_at_their_own_times(tmp_path):
+    path = tmp_path / "trials.mcap"
+    tels = write(path, 2)
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        samples = [(m.log_time, json.loads(m.data)) for _, _, m in reader.iter_messages(topics=["/encoder/sample"])]
+        poses = [(m.log_time, json.loads(m.data)) for _, _, m in reader.iter_messages(topics=["/tf"])]
+    assert len(samples) == len(poses) == 2 * 60
+    first = [s for _, s in samples if s["of"]["number"] == 1]
+    assert [s["left"] for s in first] == tels[0].encoder_counts[:, 0].tolist()
+    assert [s["right"] for s in first] == tels[0].encoder_counts[:, 1].tolist()
+    times = [t for t, _ in samples]
+    assert times == sorted(times) and times[1] - times[0] == 25_000_000  # 0.025 s apart, in log time
+    t_ns, tf = poses[10]
+    assert (tf["parent_frame_id"], tf["child_frame_id"]) == ("world", "robot")
+    assert tf["translation"]["x"] == pytest.approx(0.25 * 0.1) and tf["translation"]["z"] == 0.0
+    assert tf["timestamp"]["sec"] * 10**9 + tf["timestamp"]["nsec"] == t_ns
+    assert tf["rotation"]["y"] == pytest.approx(math.sin(-math.radians(math.sin(0.25)) / 2), abs=1e-6)
+    assert read_record(path).trials[0].telemetry.encoder_counts.tolist() == tels[0].encoder_counts.tolist()
+    plain = tmp_path / "plain.mcap"  # a run that does not ask for them (foxglove.samples=off) has none
+    with Recorder(plain, {"gaitlab": {"format": "2", "samples": "false"}}) as recorder:
+        recorder.write(event(1, tels[0]), tels[0])
+    with open(plain, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    assert not {c.topic for c in channels} & {"/encoder/sample", "/tf", "/scene"}
 
 
 def test_round_trip_restores_events_and_telemetry(tmp_path):
@@ -143,7 +174,8 @@ def test_truncated_file_gives_the_trials_before_the_cut(tmp_path, whole, fractio
     offsets: list[int] = []
     write(path, 5, offsets=offsets)
     data = path.read_bytes()
-    cut = offsets[whole - 1] + int((offsets[whole] - offsets[whole - 1]) * fraction)  # inside trial `whole` + 1
+    start, end = next(c for c in chunk_offsets(path) if c[0] >= offsets[whole - 1])  # trial `whole` + 1's chunk
+    cut = start + int((end - start) * fraction)  # inside it (its message indexes follow it)
     path.write_bytes(data[:cut])
     trials = read_trials(path)
     assert [t.event.number for t in trials] == list(range(1, whole + 1))

@@ -14,6 +14,7 @@ import numpy as np
 
 from gaitlab.contracts import Signal, Telemetry
 from gaitlab.events import Kind, TrialEvent
+from gaitlab.recording.samples import SAMPLE_TOPICS, sample_schemas
 from gaitlab.schema import doc, json_schema
 
 #: the topic of each event kind
@@ -110,6 +111,7 @@ def schemas() -> dict[str, dict[str, Any]]:
         "gaitlab.Encoder": json_schema(EncoderMessage, "gaitlab.Encoder"),
         "gaitlab.Signal": json_schema(SignalMessage, "gaitlab.Signal"),
         "gaitlab.Recommendation": json_schema(RecommendationMessage, "gaitlab.Recommendation"),
+        **sample_schemas(),
     }
 
 
@@ -119,6 +121,8 @@ def schema_name(topic: str) -> str:
         return "gaitlab.TrialEvent"
     if topic.startswith(SIGNAL_PREFIX):
         return "gaitlab.Signal"
+    if topic in SAMPLE_TOPICS:
+        return SAMPLE_TOPICS[topic]
     return {COMMAND_TOPIC: "gaitlab.Command", ENCODER_TOPIC: "gaitlab.Encoder",
             RECOMMENDATION_TOPIC: "gaitlab.Recommendation"}[topic]
 

@@ -31,6 +31,7 @@ from gaitlab.errors import RecordError
 from gaitlab.events import TrialEvent
 from gaitlab.recording.messages import (ECHO_TOPIC, EVENT_TOPICS, RECOMMENDATION_TOPIC, RecommendationMessage,
                                         schema_name, schemas, telemetry_messages)
+from gaitlab.recording.samples import sample_messages
 from gaitlab.recording.scan import metadata_crc
 from gaitlab.schema import encode
 
@@ -66,6 +67,8 @@ class Recorder:
         self._clock_ns = 0
         self._last_sync = time.monotonic()
         self._previous: TrialEvent | None = None
+        # per-sample topics for Foxglove, when the run's metadata asks for them (``foxglove.samples``)
+        self.samples = metadata.get("gaitlab", {}).get("samples") == "true"
         metadata = dict(metadata)
         if "config" in metadata:
             metadata[CONFIG_COPY] = metadata["config"]
@@ -84,9 +87,13 @@ class Recorder:
             self._message(ECHO_TOPIC, start_ns, encode(self._previous))
         for topic, message in telemetry_messages(event, telemetry):
             self._message(topic, start_ns, message)
+        last_ns = start_ns
+        for topic, log_ns, message in sample_messages(event, telemetry, start_ns) if self.samples else ():
+            self._message(topic, log_ns, message)
+            last_ns = max(last_ns, log_ns)
         end_ns = start_ns + int(event.robot_s * 1e9)
         self._message(EVENT_TOPICS[event.kind], end_ns, encode(event))
-        self._clock_ns = max(self._clock_ns, end_ns)
+        self._clock_ns = max(self._clock_ns, end_ns, last_ns)
         self._flush()
         self._maybe_sync()
         self._previous = event
