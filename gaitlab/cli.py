@@ -222,7 +222,8 @@ def _run_log(run: Path) -> Iterator[None]:
 class _Operators:
     """Makes the run's operator from its plan (the console for robots that need a person) and
     routes Ctrl-C (SIGTERM, SIGHUP) to it: once, a clean stop after the trial in flight; twice, stop now.
-    With ``web.enabled=true`` it also puts the job on the live page (:mod:`gaitlab.web`)."""
+    With ``web.enabled=true`` it also puts the job on the live page, with ``foxglove.enabled=true``
+    on the Foxglove stream (:mod:`gaitlab.web`)."""
 
     last_stop: Stop | None = None  # the stop the last signal asked for, for the exit code of an abrupt one
 
@@ -231,7 +232,7 @@ class _Operators:
 
         self.operator = Operator()
         self.label, self.folder = label, folder
-        self.live: Any = None   # the job on the live page, once the plan asks for one
+        self.views: list[Any] = []   # the live page's and the Foxglove stream's view of the job, once asked for
 
     def __call__(self, plan: RunPlan) -> Operator:
         from gaitlab.operator import operator_for
@@ -243,13 +244,21 @@ class _Operators:
             from gaitlab.web.live import LiveJob, page_for
 
             page = page_for(plan.settings.web)
-            self.live = LiveJob(page, self.label, self.folder, made) if page else None
+            self.views += [LiveJob(page, self.label, self.folder, made)] if page else []
+        if plan.settings.foxglove.enabled:
+            from gaitlab.web.foxglove import StreamedJob, stream_for
+
+            stream = stream_for(plan.settings.foxglove)
+            self.views += [StreamedJob(stream)] if stream else []
         return made
 
     def watch(self, run: Any, measured: Any) -> None:
-        """The runner's watch hook, passed on to the live page when there is one."""
-        if self.live is not None:
-            self.live.watch(run, measured)
+        """The runner's watch hook, passed on to the live page and the Foxglove stream."""
+        for view in self.views:
+            try:
+                view.watch(run, measured)
+            except Exception:  # one view failing neither stops the run nor the other views
+                logging.getLogger("gaitlab").exception("a live view failed; the run goes on")
 
     @contextlib.contextmanager
     def live_until_done(self) -> Iterator[Callable[[RunSummary], RunSummary]]:
@@ -263,8 +272,11 @@ class _Operators:
         try:
             yield done
         finally:
-            if self.live is not None:
-                self.live.finished(ended[0] if ended else None)
+            for view in self.views:
+                try:
+                    view.finished(ended[0] if ended else None)
+                except Exception:  # the views never change how a run ends
+                    logging.getLogger("gaitlab").exception("a live view failed at the end of the run")
 
     @contextlib.contextmanager
     def interrupts(self) -> Iterator[None]:
