@@ -167,3 +167,35 @@ def test_a_second_ctrl_c_while_a_trial_is_written_waits_for_the_write_and_the_ru
     record = read_record(tmp_path / "trials.mcap")
     assert record.complete and [t.event.number for t in record.trials] == [1, 2] and not record.attempts
     assert len(record.trials[1].telemetry.encoder_counts) > 0
+
+
+def test_a_page_line_for_another_attempt_is_refused_and_changes_nothing():
+    """The live page's lines go through the console's own code, each for one attempt: a page that
+    shows an attempt no longer waiting or in review cannot act on the one that is."""
+    from gaitlab.events import Kind, TrialEvent
+
+    keys = Keys()
+    out = io.StringIO()
+    ops = Console(review_s=5.0, stream=keys, out=out)
+    heard: list[str | None] = []
+    ops.listeners.append(heard.append)
+    assert "refused" in ops.submit("", "trial 1/4")            # nothing is waiting yet
+    ops.waiting = "trial 2/4"
+    assert ops.submit("", "trial 1/4").startswith("ready for trial 1/4 refused")
+    ops.waiting = ""
+    ops._lines.put(("", "trial 1/4"))                        # stale by the time it is read
+    ops._lines.put(("n cable caught", "trial 2/4"))
+    ops._lines.put(("", "trial 2/4"))
+    ops.ready(upcoming(lambda: None))
+    assert "[stale] ready for trial 1/4 refused" in out.getvalue()
+    assert ops.submit("i slipped", "trial 1") != ""          # trial 2 is not in review yet
+    ops._lines.put(("i slipped", "trial 1"))
+    ops._lines.put(("i wheel caught", "trial 2"))
+    verdict = ops.review(TrialEvent(Kind.TRIAL, 2, [0.5], fitness=10.0))
+    assert verdict.invalid == "wheel caught" and verdict.note == "cable caught"
+    assert "[stale] mark invalid for trial 1 refused: trial 2 is in review now" in out.getvalue()
+    assert any(text and text.startswith("[invalid] trial 2") for text in heard)  # the page hears what the terminal shows
+    assert ops.submit("q", "trial 3/4") == ""                  # queued: the console acts on it as on a typed q
+    ops.ready(upcoming(lambda: None, "trial 3/4"))
+    assert ops.stop_requested == "the operator quit"
+    assert not Operator().submit("p", "trial 1/4") == ""     # without a console only quit means anything
