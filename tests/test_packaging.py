@@ -64,6 +64,14 @@ def test_no_generic_top_level_names_are_installed(fresh_venv):
     assert (site / "gaitlab" / "conf" / "experiment" / "crawler.yaml").is_file()
 
 
+def test_the_live_page_and_its_charting_library_are_installed(fresh_venv):
+    """The page works on a lab network without internet: its files and uPlot (with its licence) ship."""
+    static = site_packages(fresh_venv) / "gaitlab" / "web" / "static"
+    for name in ("index.html", "app.js", "app.css", "uPlot.iife.min.js", "uPlot.min.css", "LICENSE-uPlot.txt"):
+        assert (static / name).is_file(), name
+    assert "cdn" not in (static / "index.html").read_text().lower()
+
+
 def test_the_installed_package_is_typed(fresh_venv):
     """PEP 561: the marker that lets a type checker read gaitlab's annotations, for every subpackage."""
     assert (site_packages(fresh_venv) / "gaitlab" / "py.typed").is_file()

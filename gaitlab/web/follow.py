@@ -115,7 +115,7 @@ def main(argv: list[str]) -> int:
     try:
         url = page.start()
     except OSError as exc:
-        raise ConfigError(f"gaitlab serve: {exc}") from None
+        raise ConfigError(f"gaitlab serve: {exc}; give --port a free port (--port 0: any)") from None
     announce(page, url)
     try:
         while True:

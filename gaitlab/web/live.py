@@ -42,7 +42,8 @@ def page_for(settings: WebConfig, out: TextIO | None = None) -> Page | None:
     try:
         url = page.start()
     except Exception as exc:  # the page is never a reason for the run not to go on
-        LOG.warning("gaitlab: the live page is not served: %s; the run goes on", exc)
+        LOG.warning("gaitlab: the live page is not served: %s; the run goes on (web.port=0 takes any free port)",
+                    exc)
         return None
     _page = page
     atexit.register(page.stop)

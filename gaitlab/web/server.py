@@ -121,8 +121,7 @@ class Page:
             sock.bind((self.host, self.port))
         except OSError as exc:
             sock.close()
-            raise OSError(f"cannot listen on {self.host}:{self.port} ({exc.strerror}); "
-                          f"set web.port to a free port (0: any)") from None
+            raise OSError(f"cannot listen on {self.host}:{self.port} ({exc.strerror})") from None
         sock.listen(64)
         self.port = sock.getsockname()[1]
         config = uvicorn.Config(self.app(), log_config=None, log_level="warning", access_log=False,
