@@ -25,7 +25,7 @@ def test_help_lists_the_commands_and_the_default_plugins_settings(outside):
     assert result.code == 0, result.stderr
     out = result.stdout
     commands = out.split("commands:\n", 1)[1].split("\n\n", 1)[0]
-    assert [line.split()[0] for line in commands.splitlines()] == ["plugins", "check", "resume", "play", "report",
+    assert [line.split()[0] for line in commands.splitlines()] == ["plugins", "check", "resume", "play", "report", "serve",
                                                                    "calibrate"]
     assert re.search(r"^  gait\.steps=4 +key frames N per cycle  \[2, 64\]$", out, re.M)
     assert re.search(r"^  optimiser\.initial=10 +quasi-random \(Sobol\) policies .*  \[1, 10000\]$", out, re.M)
@@ -54,7 +54,7 @@ def test_help_with_a_typo_is_refused_in_one_line(outside):
     assert "unknown gait 'oss' (did you mean 'osc'?)" in refusal(run_gaitlab("gait=oss", "--help", cwd=outside))
 
 
-@pytest.mark.parametrize("command", ["plugins", "check", "resume", "play", "report", "calibrate"])
+@pytest.mark.parametrize("command", ["plugins", "check", "resume", "play", "report", "calibrate", "serve"])
 def test_every_command_has_its_own_help(outside, command):
     result = run_gaitlab(command, "--help", cwd=outside)
     assert result.code == 0, result.stderr

@@ -48,6 +48,8 @@ ASSETS = {"app.js": "text/javascript", "app.css": "text/css", "uPlot.iife.min.js
           "uPlot.min.css": "text/css"}
 #: how often an open event stream looks for a change (s), and sends a keep-alive when nothing changed
 STREAM_POLL_S, KEEPALIVE_S = 0.1, 15.0
+#: how soon a page reconnects after its event stream broke (s)
+RECONNECT_S = 0.5
 TOKEN_COOKIE = "gaitlab_token"
 LOOPBACK_NAMES = {"localhost", "127.0.0.1", "::1"}
 #: the page's buttons as console lines (``gaitlab.operator.Console``); the text follows ``i`` and ``n``
@@ -78,6 +80,7 @@ class Page:
         self._server: Any = None
         self._thread: threading.Thread | None = None
         self._sent: dict[int, tuple[int, ...]] = {}  # open event stream -> the versions it last sent
+        self._stream_closed = -1e9                   # when an event stream last closed (time.monotonic())
 
     # ------------------------------------------------------------------ jobs
 
@@ -137,18 +140,22 @@ class Page:
         except BaseException:  # the page is gone; the run is not
             LOG.exception("the live page's server stopped")
 
-    def stop(self, linger_s: float = 2.0) -> None:
+    def stop(self, linger_s: float = 5.0) -> None:
         """Stop serving, once every open page has been sent the last state (for at most ``linger_s``),
         so a page shows how the run ended."""
         deadline = time.monotonic() + linger_s
-        while self._server is not None and time.monotonic() < deadline and \
-                any(sent != self.versions() for sent in list(self._sent.values())):
+        while self._server is not None and time.monotonic() < deadline and self._pages_behind():
             time.sleep(STREAM_POLL_S / 2)
-        if self._server is not None:
+        if self._server is not None:  # open event streams end by themselves, after what they have sent
             self._server.should_exit = True
-            self._server.force_exit = True  # every open page has had the last state: no need to wait for them
         if self._thread is not None:
             self._thread.join(timeout=3)
+
+    def _pages_behind(self) -> bool:
+        """Whether an open page has not been sent the latest state, or one is reconnecting."""
+        if not self._sent:
+            return time.monotonic() - self._stream_closed < RECONNECT_S * 3
+        return any(sent != self.versions() for sent in list(self._sent.values()))
 
     # ------------------------------------------------------------------ the application
 
@@ -194,6 +201,7 @@ class Page:
         async def events() -> AsyncIterator[str]:
             stream, quiet = id(request), 0.0
             self._sent[stream] = ()
+            yield f"retry: {int(RECONNECT_S * 1000)}\n\n"  # a page whose stream broke is back soon
             try:
                 while not self._server.should_exit:
                     if self.refresh is not None:
@@ -211,6 +219,7 @@ class Page:
                     quiet += STREAM_POLL_S
             finally:
                 self._sent.pop(stream, None)
+                self._stream_closed = time.monotonic()
 
         return StreamingResponse(events(), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"})

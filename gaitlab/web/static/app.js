@@ -205,7 +205,10 @@ function tickClock() {
 function connect() {
   const source = new EventSource(api("api/stream"));
   source.onmessage = e => render(JSON.parse(e.data));
-  source.onerror = () => { $("state").textContent = "reconnecting"; };
+  source.onerror = () => {  // a run that has ended keeps its last state; its server is gone
+    const ended = last && last.job && last.job.state !== "running";
+    if (!ended) $("state").textContent = "reconnecting";
+  };
 }
 
 document.querySelectorAll("button[data-action]").forEach(b => b.addEventListener("click", () => act(b)));
