@@ -14,6 +14,7 @@ import os
 import queue
 import re
 import shutil
+import socket
 import subprocess
 import sys
 import threading
@@ -212,8 +213,15 @@ def test_on_the_lab_network_a_request_without_the_token_is_refused_and_changes_n
 
 
 def test_a_resumed_runs_page_carries_on_from_its_record(outside: Path, page: object):
-    first = run_gaitlab("budget=3", "optimiser=random", "hydra.run.dir=run", cwd=outside)
+    with socket.socket() as taken:  # the page cannot start on a port in use: the run goes on without it
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        first = run_gaitlab("budget=3", "optimiser=random", "web.enabled=true", f"web.port={port}",
+                            "hydra.run.dir=run", cwd=outside)
     assert first.code == 0, first.stderr
+    assert f"the live page is not served: cannot listen on 127.0.0.1:{port}" in first.stderr
+    assert "the run goes on" in first.stderr and len(read_record(outside / "run" / "trials.mcap").trials) == 3
     run = Gaitlab("resume", "run", "budget=5", "operator=on", "console.review_s=0", "web.enabled=true",
                   "web.port=0", cwd=outside)
     try:
