@@ -258,5 +258,8 @@ def test_gaitlab_serve_shows_a_finished_run_and_a_sweeps_grid(outside: Path, pag
         assert page.locator("#trial").inner_text() == "3 of 3"
         assert page.locator("#pick-title").inner_text().startswith("Recommendation")
         assert page.locator("#ready").is_disabled() and page.locator("#quit").is_disabled()  # a record takes no actions
+        leading = state_of(f"{url}?job=0")["job"]["leading"]["number"]  # the best trial told as measured
+        assert page.locator("#walk-title").inner_text() == f"Walk of trial {leading}, as recorded (body pose)"
+        page.wait_for_function("Number(document.querySelector('#walk').dataset.frame) > 10")  # and it plays
     finally:
         served.stop()

@@ -45,6 +45,21 @@ def event_row(event: TrialEvent) -> dict[str, Any]:
     }
 
 
+def walk_trace(event: TrialEvent, telemetry: Telemetry) -> dict[str, Any] | None:
+    """The attempt's recorded body pose (``/signal/pose``: x forward, y up, pitch), thinned for the
+    page's walk animation; None when the robot records no pose (a real robot)."""
+    pose = telemetry.signals.get("pose")
+    if pose is None or not len(pose.t) or not {"x_m", "y_m"} <= set(pose.columns):
+        return None
+    values = np.asarray(pose.values, dtype=float).reshape(len(pose.t), -1)
+    column = {name: k for k, name in enumerate(pose.columns)}
+    step = max(1, math.ceil(len(pose.t) / TRACE_POINTS))
+    pitch = values[::step, column["pitch_deg"]] if "pitch_deg" in column else np.zeros(len(values[::step]))
+    return {"label": event.label, "t_s": np.round(np.asarray(pose.t, dtype=float)[::step], 4).tolist(),
+            "x_m": np.round(values[::step, column["x_m"]], 4).tolist(),
+            "y_m": np.round(values[::step, column["y_m"]], 4).tolist(), "pitch_deg": np.round(pitch, 2).tolist()}
+
+
 def encoder_trace(event: TrialEvent, telemetry: Telemetry) -> dict[str, Any]:
     """The attempt's left and right encoder counts over time, thinned for the page."""
     t = np.asarray(telemetry.encoder_t, dtype=float)
@@ -67,6 +82,7 @@ class JobState:
         self.events: list[TrialEvent] = []
         self.rows: list[dict[str, Any]] = []
         self.encoder: dict[str, Any] | None = None
+        self.walk: dict[str, Any] | None = None  # the leading trial's recorded pose
         self.recommendation: dict[str, Any] | None = None
         self.elapsed_s, self.eta_s, self.stamped = 0.0, 0.0, time.time()
         self.state = "running"                   # running, finished, stopped: ..., recorded, being written
@@ -83,6 +99,7 @@ class JobState:
     def add(self, event: TrialEvent, telemetry: Telemetry | None) -> None:
         """An attempt as recorded (the event the recorder wrote, with its telemetry)."""
         with self.lock:
+            self._keep_walk(event, telemetry)
             self.events.append(event)
             self.rows.append(event_row(event))
             if telemetry is not None and len(telemetry.encoder_t):
@@ -92,7 +109,10 @@ class JobState:
     def replace(self, events: list[tuple[TrialEvent, Telemetry | None]]) -> None:
         """Every attempt at once (a record read again)."""
         with self.lock:
-            self.events = [e for e, _ in events]
+            self.events, self.walk = [], None
+            for event, telemetry in events:
+                self._keep_walk(event, telemetry)
+                self.events.append(event)
             self.rows = [event_row(e) for e in self.events]
             with_trace = [(e, t) for e, t in events if t is not None and len(t.encoder_t)]
             self.encoder = encoder_trace(*with_trace[-1]) if with_trace else None
@@ -118,6 +138,14 @@ class JobState:
         with self.lock:
             self.state, self.recommendation = state, recommendation
             self._touch()
+
+    def _keep_walk(self, event: TrialEvent, telemetry: Telemetry | None) -> None:
+        """Keep the walk of a trial that takes the lead (the best told as measured, as ``leading``)."""
+        if telemetry is None or event.kind is not Kind.TRIAL:
+            return
+        leader = best_told([e for e in self.events if e.kind is Kind.TRIAL] + [event])
+        if leader is event:
+            self.walk = walk_trace(event, telemetry)
 
     def _touch(self) -> None:
         self.version += 1
@@ -145,6 +173,7 @@ class JobState:
                              "physical": {k: _number(v) for k, v in best.physical.items()}} if best else None),
                 "recommendation": self.recommendation,
                 "encoder": self.encoder,
+                "walk": self.walk,
                 "feed": [{"at": at, "text": text} for at, text in self.feed],
                 "operator": dict(self.operator),
             }

@@ -66,6 +66,40 @@ function drawEncoder(encoder) {
         [encoder.t_s, encoder.left, encoder.right], "s");
 }
 
+// ------------------------------------------------------------------ the leading trial's walk
+
+let walk = null, walkStart = 0;  // the pose being played, and when its loop started
+
+function drawWalk(trace) {
+  const canvas = $("walk");
+  canvas.hidden = $("walk-title").hidden = !trace;
+  if (!trace) { walk = null; return; }
+  $("walk-title").textContent = `Walk of ${trace.label}, as recorded (body pose)`;
+  if (!walk || walk.label !== trace.label) { walk = trace; walkStart = performance.now(); canvas.dataset.frame = "0"; }
+}
+
+function playWalk(now) {
+  requestAnimationFrame(playWalk);
+  if (!walk || !walk.t_s.length) return;
+  const canvas = $("walk"), g = canvas.getContext("2d"), w = canvas.width, h = canvas.height;
+  const span = walk.t_s[walk.t_s.length - 1] || 1;
+  const t = ((now - walkStart) / 1000) % span;
+  let k = walk.t_s.findIndex(v => v >= t);
+  if (k < 0) k = walk.t_s.length - 1;
+  const xs = walk.x_m, lo = Math.min(...xs) - 0.15, hi = Math.max(...xs) + 0.15;
+  const scale = Math.min(w / (hi - lo), h / 0.5), ground = h - 20;
+  const px = x => (x - lo) * scale, py = y => ground - y * scale;
+  g.clearRect(0, 0, w, h);
+  g.strokeStyle = "#999"; g.beginPath(); g.moveTo(0, ground); g.lineTo(w, ground); g.stroke();
+  g.strokeStyle = "#ff7f0e"; g.beginPath();
+  for (let i = 0; i <= k; i++) { const X = px(xs[i]), Y = py(walk.y_m[i]); i ? g.lineTo(X, Y) : g.moveTo(X, Y); }
+  g.stroke();
+  g.save(); g.translate(px(xs[k]), py(walk.y_m[k])); g.rotate(-walk.pitch_deg[k] * Math.PI / 180);
+  g.fillStyle = "#1f77b4"; g.fillRect(-0.1 * scale, -0.03 * scale, 0.2 * scale, 0.06 * scale);
+  g.restore();
+  canvas.dataset.frame = String(Number(canvas.dataset.frame || 0) + 1);
+}
+
 // ------------------------------------------------------------------ tables
 
 function table(id, header, rows) {
@@ -187,6 +221,7 @@ function render(state) {
   drawFitness(job.rows);
   drawEncoder(job.encoder);
   drawPick(job);
+  drawWalk(job.walk);
   table("flagged", ["#", "outcome", "told", "reason"],
         job.flagged.map(f => [f.number, `${f.outcome} -> ${f.action}`, num(f.told), f.reason]));
   drawTrials(job.rows);
@@ -214,5 +249,6 @@ function connect() {
 document.querySelectorAll("button[data-action]").forEach(b => b.addEventListener("click", () => act(b)));
 $("jobs").addEventListener("change", e => { chosenJob = e.target.value; location.search = new URLSearchParams({...(token ? {token} : {}), job: chosenJob}); });
 setInterval(() => { tickClock(); tickReview(); }, 500);
+requestAnimationFrame(playWalk);
 fetch(api("api/state")).then(r => r.json()).then(render).catch(() => {});
 connect();
