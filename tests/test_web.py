@@ -203,6 +203,12 @@ def test_on_the_lab_network_a_request_without_the_token_is_refused_and_changes_n
         assert state["done"] == 0 and not any("[page]" in line["text"] for line in state["feed"])
         ready(page, "trial 1/3")
         trial_row(page, 1).wait_for()
+        follower = Gaitlab("serve", "run", "--port", "0", cwd=outside)  # the record as it is being written
+        try:
+            state = state_of(follower.url())["job"]
+        finally:
+            follower.stop()
+        assert state["state"] == "being written" and [r["number"] for r in state["rows"]] == [1]
         page.locator("#quit").click()
         page.locator("#quit").click()  # a second tap quits (resumably)
         assert run.finish() == 0, run.output
