@@ -36,6 +36,9 @@ if TYPE_CHECKING:
 LOG = logging.getLogger("gaitlab")
 #: the topics advertised from the start, so a client can subscribe before the first trial
 KNOWN_TOPICS = (*EVENT_TOPICS.values(), COMMAND_TOPIC, ENCODER_TOPIC, *SAMPLE_TOPICS, RECOMMENDATION_TOPIC)
+#: messages kept per viewer before the oldest is dropped: a few attempts' worth (one is ~1 200 messages
+#: at 40 Hz), so a viewer that is slow for a moment loses nothing (the SDK's default is 1 024)
+BACKLOG = 16_384
 _stream: Stream | None = None
 
 
@@ -48,7 +51,7 @@ class Stream:
         self._foxglove = foxglove
         self.context = foxglove.Context()
         self.server = foxglove.start_server(name="gaitlab", host=settings.host, port=settings.port,
-                                            context=self.context)
+                                            context=self.context, message_backlog_size=BACKLOG)
         self.host = settings.host
         self.channels: dict[str, Any] = {}
         for topic in KNOWN_TOPICS:
