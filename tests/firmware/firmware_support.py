@@ -264,7 +264,14 @@ class Scripted:
         os.killpg(self.proc.pid, signal.SIGINT)
 
     def finish(self, timeout: float = 60.0) -> int:
-        code = self.proc.wait(timeout=timeout)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()  # say what it was doing: the last lines it printed
+            self.drain_output(timeout=2)
+            self.drain_errors(timeout=2)
+            raise AssertionError(f"still running after {timeout} s; stdout {self.seen[-8:]}; "
+                                 f"stderr {self.seen_errors[-8:]}") from None
         self.close_input()
         return code
 

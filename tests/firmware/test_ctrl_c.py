@@ -62,7 +62,21 @@ def resume_to_the_end(scripted, run, tmp_path, announced: str) -> None:  # type:
     again = scripted(["resume", str(run)], tmp_path, use_pty=False)  # the operator's input is a pipe
     assert announced in again.expect("[ready]")
     again.send("")
+    answer_link_fault_retries(again, deadline=time.monotonic() + 90)
     assert again.finish(timeout=60) == 0, again.drain_errors()
+
+
+def answer_link_fault_retries(op, deadline: float) -> None:  # type: ignore[no-untyped-def]
+    """Until the process ends, press Enter at any further [ready] prompt, which must be a retry
+    after a link fault (a loaded 2-core machine can stall the host-built board past the serial
+    robot's read timeout; the retry is then the documented path, and it asks the operator)."""
+    while op.proc.poll() is None and time.monotonic() < deadline:
+        try:
+            prompt = op.expect("[ready]", timeout=2)
+        except AssertionError:
+            continue
+        assert any("link_fault" in line for line in op.seen), (prompt, op.seen[-8:])
+        op.send("")
 
 
 def test_one_ctrl_c_finishes_the_trial_in_flight_and_resume_runs_the_rest(board, tmp_path, scripted):
