@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from gaitlab.errors import ConfigError
-from gaitlab.plugins.robots.pymunk.config import DEFAULT_LIMITS_DEG, DEFAULT_REST_DEG
+from gaitlab.plugins.robots.pymunk.config import leg_limits, leg_rest_pose
 from gaitlab.settings import setting
 
 SIDES = ("left", "right")
@@ -103,18 +103,12 @@ def fitted(config: MujocoConfig, side: str) -> bool:
 
 def limits(config: MujocoConfig) -> list[tuple[float, float]]:
     """(lowest, highest) angle of each leg joint, the same for both legs."""
-    default = DEFAULT_LIMITS_DEG["platform"]
-    lows = config.joint_min_deg or [low for low, _ in default]
-    highs = config.joint_max_deg or [high for _, high in default]
-    return [(float(low), float(high)) for low, high in zip(lows, highs)]
+    return leg_limits(config, "platform")
 
 
 def rest_pose(config: MujocoConfig) -> tuple[float, ...]:
     """The rest pose of one leg in servo degrees, locked joints included."""
-    pose = list(config.rest_pose_deg or DEFAULT_REST_DEG["platform"])
-    for joint in config.locked_joints:
-        pose[joint - 1] = config.locked_angle_deg
-    return tuple(pose)
+    return leg_rest_pose(config, "platform")
 
 
 def slope(config: MujocoConfig) -> float:

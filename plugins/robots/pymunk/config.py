@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 from gaitlab.errors import ConfigError
 from gaitlab.plugins.robots.pymunk.ground import PRESETS
@@ -88,7 +89,22 @@ def check_combination(config: PymunkConfig) -> None:
 
 def limits(config: PymunkConfig) -> list[tuple[float, float]]:
     """(lowest, highest) angle of each leg joint, the same for both legs."""
-    default = DEFAULT_LIMITS_DEG[config.model]
+    return leg_limits(config, config.model)
+
+
+class LegSettings(Protocol):
+    """The leg settings every simulator of the platform has (robot=pymunk and robot=mujoco)."""
+
+    joint_min_deg: list[float]
+    joint_max_deg: list[float]
+    rest_pose_deg: list[float]
+    locked_joints: list[int]
+    locked_angle_deg: float
+
+
+def leg_limits(config: LegSettings, model: str) -> list[tuple[float, float]]:
+    """(lowest, highest) angle of each joint of ``model``'s leg: the settings', else its safe range."""
+    default = DEFAULT_LIMITS_DEG[model]
     lows = config.joint_min_deg or [low for low, _ in default]
     highs = config.joint_max_deg or [high for _, high in default]
     return [(float(low), float(high)) for low, high in zip(lows, highs)]
@@ -96,7 +112,12 @@ def limits(config: PymunkConfig) -> list[tuple[float, float]]:
 
 def rest_pose(config: PymunkConfig) -> tuple[float, ...]:
     """The rest pose of one leg in servo degrees, locked joints included."""
-    pose = list(config.rest_pose_deg or DEFAULT_REST_DEG[config.model])
+    return leg_rest_pose(config, config.model)
+
+
+def leg_rest_pose(config: LegSettings, model: str) -> tuple[float, ...]:
+    """The rest pose of one of ``model``'s legs in servo degrees, locked joints included."""
+    pose = list(config.rest_pose_deg or DEFAULT_REST_DEG[model])
     for joint in config.locked_joints:
         pose[joint - 1] = config.locked_angle_deg
     return tuple(pose)
