@@ -133,6 +133,9 @@ class Run:
         self.pace = Pace(self.settings.budget_minutes)
         self.trials: list[Measured] = []
         self.retester = Retester(self)
+        #: attempts still to come, the one in progress included: a run's trials and re-tests,
+        #: or (set by play) the repeats left
+        self._attempts_left: Callable[[], int] = self._trials_left
         self._earlier: list[TrialEvent] = []  # attempts of the trial a resume starts with
 
     @property
@@ -185,6 +188,7 @@ class Run:
     def play(self, policy: np.ndarray, repeats: int, note: dict[str, str]) -> list[Measured]:
         """Play one policy ``repeats`` times (no optimiser), recording each repetition."""
         played: list[Measured] = []
+        self._attempts_left = lambda: repeats - len(played)
         metadata = {**self.metadata(), "play": note}
         with self._session(lambda: Recorder(self.record_path, metadata)) as recorder:
             try:
@@ -290,7 +294,8 @@ class Run:
             measured.event.best_so_far = self._best_told(None)
         recorder.write(measured.event, measured.telemetry)
         if self.progress:
-            self.progress(measured.event, self.status())
+            closed = measured.event.kind in (Kind.TRIAL, Kind.PLAY)  # not yet in trials/played
+            self.progress(measured.event, self.status(finished_now=1 if closed else 0))
         self._watched(measured)
         if not measured.interrupted:
             self._rest(self.plan.protocol.rest_s)
@@ -349,13 +354,17 @@ class Run:
         wait()
         return time.monotonic() - t0
 
-    def eta_s(self) -> float:
-        """Time to the end: the remaining trials and re-tests at the pace so far, within budget_minutes."""
-        retest = self.settings.retest
-        return self.pace.eta_s(self.plan.budget - len(self.trials) + retest.top * retest.repeats)
+    def eta_s(self, finished_now: int = 0) -> float:
+        """Time to the end: the attempts still to come at the pace so far, within budget_minutes
+        (``finished_now``: attempts just finished that the count does not hold yet)."""
+        return self.pace.eta_s(self._attempts_left() - finished_now)
 
-    def status(self) -> Status:
-        return Status(self.plan.budget, self.pace.elapsed_s, self.eta_s(), self.label)
+    def _trials_left(self) -> int:
+        retest = self.settings.retest
+        return self.plan.budget - len(self.trials) + retest.top * retest.repeats
+
+    def status(self, finished_now: int = 0) -> Status:
+        return Status(self.plan.budget, self.pace.elapsed_s, self.eta_s(finished_now), self.label)
 
     # ------------------------------------------------------------------ the end
 

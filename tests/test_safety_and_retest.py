@@ -107,3 +107,20 @@ def test_a_periodic_retest_cut_off_by_a_crash_is_run_again_on_resume(tmp_path):
     assert [(r.event.number, r.event.robot_index, r.event.fitness) for r in record.retests] == \
         [(r.event.number, r.event.robot_index, r.event.fitness) for r in whole.retests]
     assert [t.event.fitness for t in record.trials] == [t.event.fitness for t in whole.trials]
+
+
+def test_the_live_lines_eta_counts_what_is_left_after_the_attempt_shown(tmp_path):
+    """A run's last trial and a play's last repeat say eta 0; a play counts its repeats, not the
+    budget of the run it plays from (it said 45 s after the one repeat of a 3-trial run's gait)."""
+    seen = []
+    run = runner.Run(runner.plan(compose_run(*FAST, "optimiser=random", "budget=3"), REGISTRY), tmp_path / "run",
+                     progress=lambda event, status: seen.append((event.label, status.eta_s)))
+    summary = run.execute()
+    assert [label for label, _ in seen] == ["trial 1", "trial 2", "trial 3"]
+    assert seen[0][1] > 0.0 and seen[-1][1] == 0.0
+    seen.clear()
+    player = runner.Run(runner.plan(compose_run(*FAST, "optimiser=random", "budget=3"), REGISTRY),
+                        tmp_path / "play", progress=lambda event, status: seen.append((event.label, status.eta_s)))
+    player.play(np.asarray(summary.trials[0].event.policy), 2, {"source": "test"})
+    assert [label for label, _ in seen] == ["repeat 1", "repeat 2"]
+    assert seen[0][1] > 0.0 and seen[1][1] == 0.0
