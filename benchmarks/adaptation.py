@@ -25,6 +25,10 @@ priors, then ``recommend()``) scored by its mean over ``--judge-repeats`` noisy 
 judge worlds: the target world's robot seeded with ``JUDGE_SEED``, which no run uses. A run that
 stopped early (``ite``'s stopping rule) counts its last recommendation for every later k.
 
+Per world also the best gait the map holds there (every elite screened over 2 judge trials, the
+ten best judged in full): the most ``ite`` can find in it, whatever its model does, which tells a
+map too poor for the world from an M-BOA that does not find the map's best.
+
 Targets (issue: a good gait in 15 trials): ``ite`` reaches 90% of the world's ceiling in median within
 15 trials, and ``ite`` at 15 beats ``bayes`` from scratch at 100, in every world. ``optimiser=ite``
 and ``gaitlab repertoire`` come from their own package; without them the ite rows are skipped and
@@ -34,6 +38,7 @@ say so. Nothing here was tuned on the benchmark's seeds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -95,6 +100,7 @@ class Sizes:
     ceiling_runs: int = 2
     ceiling_bayes: int = 200
     ceiling_cmaes: int = 1000
+    map_emitter: str = ""          # repertoire.emitter of the maps ('' : the command's default)
 
     @classmethod
     def quick(cls) -> Sizes:
@@ -111,6 +117,7 @@ class WorldResult:
     ceiling_from: str = ""
     judged: dict[str, dict[str, list[float]]] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    map_holds: float = float("nan")   # the best gait the map holds in this world: the most ite can find
 
 
 # ----------------------------------------------------------------------------- the gaitlab command
@@ -147,8 +154,9 @@ def build_map(folder: Path, engine: str, sizes: Sizes) -> Path:
     """``gaitlab repertoire`` in the engine's default world: the folder holding repertoire.mcap."""
     if not (folder / "repertoire.mcap").is_file():
         shutil.rmtree(folder, ignore_errors=True)
+        emitter = (f"repertoire.emitter={sizes.map_emitter}",) if sizes.map_emitter else ()
         gaitlab("repertoire", f"gait={GAIT}", f"robot={engine}", f"repertoire.evaluations={sizes.map_evaluations}",
-                f"repertoire.worlds={sizes.map_worlds}", f"seed={MAP_SEED}", f"hydra.run.dir={folder}")
+                f"repertoire.worlds={sizes.map_worlds}", *emitter, f"seed={MAP_SEED}", f"hydra.run.dir={folder}")
     if not (folder / "repertoire.mcap").is_file():
         raise SystemExit(f"`gaitlab repertoire` wrote no {folder / 'repertoire.mcap'}; the ite rows need a map there")
     return folder
@@ -228,6 +236,13 @@ def judge_runs(records: list[Path], checkpoints: tuple[int, ...], judge: Judge, 
     return judged
 
 
+def best_held(policies: np.ndarray, screen: Judge, judge: Judge, top: int = 10) -> float:
+    """The best gait among ``policies`` in the judges' world: every one screened by ``screen``
+    (few trials), the ``top`` best of those judged by ``judge``, the best of that."""
+    screened = np.array([screen(p) for p in policies])
+    return max(judge(policies[i]) for i in np.argsort(-screened)[:top])
+
+
 def ceiling_of(records: list[Path], judge: Judge, registry, best_told: int = 5) -> float:
     """The best judged policy of the long runs: recommendations every CEILING_EVERY trials, and
     each run's best told trials."""
@@ -274,7 +289,13 @@ def measure_world(world: World, work: Path, sizes: Sizes, methods: list[str], so
     from gaitlab.resume import load_run
 
     any_run = next(iter(runs.values()))[0]
-    judge = Judge(load_run(any_run, registry)[1], sizes.judge_repeats)
+    plan = load_run(any_run, registry)[1]
+    judge = Judge(plan, sizes.judge_repeats)
+    if "ite" in runs:
+        from gaitlab.repertoire import load
+
+        say(f"{world.name}: the best gait the map holds here")
+        result.map_holds = best_held(load(sources[world.source]["ite"]).policies, Judge(plan, 2), judge)
     for method, records in runs.items():
         marks = CHECKPOINTS + ((SCRATCH_LONG,) if method == "bayes" else ())
         result.judged[method] = judge_runs(records, marks, judge, registry)
@@ -344,14 +365,14 @@ def _percent(value: float, ceiling: float) -> str:
 
 
 def targets(results: list[WorldResult]) -> str:
-    lines = ["| world | ite @15 / ceiling (target >= 90%) | ite @15 vs bayes @100 (target: beats) | met |",
-             "|---|---:|---:|---|"]
+    lines = ["| world | ite @15 / ceiling (target >= 90%) | ite @15 vs bayes @100 (target: beats) | the map's best gait "
+             "here / ceiling | met |", "|---|---:|---:|---:|---|"]
     for r in results:
         if "ite" not in r.judged:
-            lines.append(f"| {r.world} | n/a | n/a | not measured: {r.skipped.get('ite', 'no ite rows')} |")
+            lines.append(f"| {r.world} | n/a | n/a | n/a | not measured: {r.skipped.get('ite', 'no ite rows')} |")
             continue
         if r.ceiling <= 0:
-            lines.append(f"| {r.world} | n/a | n/a | no: no run found a gait worth more than 0 here (ceiling "
+            lines.append(f"| {r.world} | n/a | n/a | n/a | no: no run found a gait worth more than 0 here (ceiling "
                          f"{r.ceiling:.0f}), so no share of it can be judged |")
             continue
         share = _median(r.judged["ite"]["15"]) / r.ceiling
@@ -359,7 +380,8 @@ def targets(results: list[WorldResult]) -> str:
         met = share >= 0.9 and ite > scratch
         why = [] if met else ([f"{100 * (0.9 - share):.0f} points short of 90%"] if share < 0.9 else []) + \
             ([f"{scratch - ite:.0f} below bayes @100"] if ite <= scratch else [])
-        lines.append(f"| {r.world} | {100 * share:.0f}% | {ite:.0f} vs {scratch:.0f} | "
+        holds = _percent(r.map_holds, r.ceiling) if math.isfinite(r.map_holds) else "-"
+        lines.append(f"| {r.world} | {100 * share:.0f}% | {ite:.0f} vs {scratch:.0f} | {holds} | "
                      f"{'yes' if met else 'no: ' + '; '.join(why)} |")
     return "\n".join(lines)
 
@@ -403,6 +425,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 seeds, short ceilings, 8 judge repeats")
     parser.add_argument("--only", choices=("ite", "bayes"), help="only the ite rows, or only the two bayes rows")
+    parser.add_argument("--map-emitter", default="", help="repertoire.emitter of the maps (default: the command's)")
     parser.add_argument("--worlds", default="", help="comma-separated substrings of the world names to run")
     parser.add_argument("--work", type=Path, help="folder for the maps and runs (kept; finished runs are reused)")
     parser.add_argument("--json", type=Path, help="save the results")
@@ -417,7 +440,7 @@ def main() -> None:
     from gaitlab.registry import Registry
 
     registry = Registry.load()
-    sizes = Sizes.quick() if args.quick else Sizes()
+    sizes = dataclasses.replace(Sizes.quick() if args.quick else Sizes(), map_emitter=args.map_emitter)
     methods = [m for m in METHODS if not args.only or (m == "ite") == (args.only == "ite")]
     worlds = [w for w in WORLDS if not args.worlds or any(s in w.name for s in args.worlds.split(","))]
     missing = {w.engine for w in worlds} | {w.source for w in worlds}

@@ -236,6 +236,12 @@ class RepertoireConfig:
                                       help="turning speed (m/s, half the wheels' speed difference) the grid spans")
     iso_sigma: float = setting(0.05, low=0.0, high=1.0, help="MAP-Elites mutation: isotropic spread (unit cube)")
     line_sigma: float = setting(0.2, low=0.0, high=10.0, help="MAP-Elites mutation: spread along the line between two elites")
+    emitter: str = setting("isoline", choices=("isoline", "cma-me"),
+                           help="what proposes each batch: isoline (the Iso+LineDD mutation of elites) or cma-me "
+                                "(CMA-ES emitters ranked by archive improvement, which climb to better elites)")
+    cma_emitters: int = setting(4, low=1, high=1000,
+                                help="with emitter=cma-me: CMA-ES emitters sharing each batch (at least 2 policies each)")
+    cma_sigma: float = setting(0.15, low=1e-6, high=1.0, help="with emitter=cma-me: each emitter's initial step (unit cube)")
 
 
 @dataclass

@@ -182,9 +182,10 @@ def test_sigterm_stops_a_build_as_ctrl_c_does_and_leaves_no_worker_behind(outsid
     assert not [pid for pid in pool if Path(f"/proc/{pid}").exists()]
 
 
-def test_a_build_stopped_by_ctrl_c_resumes_into_the_uninterrupted_map(tmp_path):
+@pytest.mark.parametrize("emitter", ["isoline", "cma-me"])
+def test_a_build_stopped_by_ctrl_c_resumes_into_the_uninterrupted_map(tmp_path, emitter):
     settings = (*TINY, "repertoire.evaluations=60", "repertoire.batch=20", "repertoire.worlds=1",
-                "repertoire.workers=1")
+                "repertoire.workers=1", f"repertoire.emitter={emitter}")
     lines: list[str] = []
 
     def ctrl_c_after_two_batches(line: str) -> None:
@@ -201,6 +202,14 @@ def test_a_build_stopped_by_ctrl_c_resumes_into_the_uninterrupted_map(tmp_path):
     build(plan_of(*settings), tmp_path / "whole")
     assert batches(tmp_path / "stopped" / "repertoire.mcap") == batches(tmp_path / "whole" / "repertoire.mcap")
     assert load(tmp_path / "stopped").fitness.tolist() == load(tmp_path / "whole").fitness.tolist()
+    emitters = read_map(tmp_path / "whole" / "repertoire.mcap").facts("repertoire")["emitter"]
+    assert emitters["name"] == {"isoline": "IsoLineEmitter", "cma-me": "EvolutionStrategyEmitter"}[emitter]
+
+
+def test_cma_me_emitters_that_cannot_share_the_batch_are_refused_before_anything_is_written(tmp_path):
+    with pytest.raises(ConfigError, match=re.escape("repertoire.batch=6 cannot be shared by repertoire.cma_emitters=4")):
+        build(plan_of(*TINY, "repertoire.emitter=cma-me", "repertoire.batch=6"), tmp_path)
+    assert not (tmp_path / "repertoire.mcap").exists()
 
 
 def test_a_dask_cluster_builds_the_same_map(tmp_path):
@@ -244,7 +253,7 @@ def test_ite_stops_once_a_trial_reaches_the_fraction_of_the_expected_best(tiny_m
     result = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=15", "hydra.run.dir=stop", cwd=outside)
     assert result.code == 0, result.stderr
     record = read_record(outside / "stop" / "trials.mcap")
-    assert len(record.trials) < 15 and "finished: a trial reached" in record.recommendation.stopped
+    assert len(record.trials) < 15 and "finished: a tried gait is expected to reach" in record.recommendation.stopped
     assert "stopped: optimiser 'ite'" in result.stdout
     optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map)), 3)
     for trial in record.trials:
@@ -311,3 +320,41 @@ def test_ite_without_a_map_says_how_to_get_one():
 
 def test_ite_passes_the_optimiser_conformance_checks_on_a_real_map(tiny_map):
     check_optimiser(IteOptimiser, _space(), IteConfig(repertoire=str(tiny_map)))
+
+
+def _far_low_elite(optimiser: IteOptimiser) -> int:
+    """A poor elite of the map, as far in behaviour from its best one as there is."""
+    best = int(np.argmax(optimiser.prior))
+    distance = np.linalg.norm(optimiser.points - optimiser.points[best], axis=1)
+    poor = np.flatnonzero(optimiser.prior < np.median(optimiser.prior))
+    return int(poor[np.argmax(distance[poor])])
+
+
+def test_ite_recommends_the_gait_its_model_expects_most_of_not_the_luckiest_trial(tiny_map):
+    optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5, stop_fraction=0), 3)
+    best, poor = int(np.argmax(optimiser.prior)), _far_low_elite(optimiser)
+    scale = optimiser.scale
+    optimiser.tell(optimiser.map.policies[best], 0.9 * scale)   # the map's best, a little below its map value
+    optimiser.tell(optimiser.map.policies[poor], 1.0 * scale)   # a poor gait's one lucky trial
+    recommendation = optimiser.recommend()
+    assert recommendation.policy.tolist() == optimiser.map.policies[best].tolist()
+    assert recommendation.estimate < 1.0 * scale
+
+
+def test_one_lucky_trial_does_not_stop_ite(tiny_map):
+    optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5), 3)
+    poor = _far_low_elite(optimiser)
+    optimiser.tell(optimiser.map.policies[poor], 1.0 * optimiser.scale)  # as good as the map's best, once
+    assert optimiser.stop() == ""
+    again = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5), 3)
+    best = int(np.argmax(again.prior))
+    again.tell(again.map.policies[best], again.scale)  # the map's best, as good as the map says: done
+    assert "a tried gait is expected to reach" in again.stop()
+
+
+def test_ite_takes_its_trial_noise_from_the_spread_of_the_map_over_its_worlds(tiny_map):
+    repertoire = load(tiny_map)
+    optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map)), 3)
+    spread = np.var(repertoire.worlds, axis=1, ddof=1).mean() / optimiser.scale ** 2
+    assert optimiser.noise == pytest.approx(max(spread, 0.001))
+    assert IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.02), 3).noise == 0.02

@@ -2,10 +2,10 @@
 
 The archive is a pyribs ``GridArchive`` over the two wheel descriptors
 (:mod:`~gaitlab.repertoire.descriptors`), ``repertoire.cells`` cells spanning
-``repertoire.speed_range`` x ``repertoire.turn_range``. One ``IsoLineEmitter`` (the
-Iso+LineDD mutation of Vassiliades and Mouret: a small isotropic step plus a step along the line
-to another elite) proposes each batch, starting from uniform random policies; a ``Scheduler``
-asks and tells. Each batch is scored by the pool (:mod:`~gaitlab.repertoire.workers`) and written
+``repertoire.speed_range`` x ``repertoire.turn_range``. ``repertoire.emitter`` chooses what
+proposes each batch: one ``IsoLineEmitter`` (the Iso+LineDD mutation of Vassiliades and Mouret: a
+small isotropic step plus a step along the line to another elite) from uniform random policies,
+or CMA-ME's CMA-ES emitters; a ``Scheduler`` asks and tells. Each batch is scored by the pool (:mod:`~gaitlab.repertoire.workers`) and written
 to the record before it is told, so a kill loses at most the batch in flight.
 
 A resume rebuilds the same MAP-Elites from the record: a fresh scheduler with the same seed is
@@ -72,17 +72,12 @@ class MapElites:
 
     def __init__(self, dimension: int, grid: Grid, config: RepertoireConfig, seed: int):
         from ribs.archives import GridArchive
-        from ribs.emitters import IsoLineEmitter
         from ribs.schedulers import Scheduler
 
         self.grid, self.worlds = grid, config.worlds
         self.archive = GridArchive(solution_dim=dimension, dims=list(grid.cells), ranges=list(grid.ranges),
                                    seed=seed, extra_fields={"worlds": ((config.worlds,), np.float64)})
-        start = np.random.default_rng(seed).random((config.batch, dimension))
-        emitter = IsoLineEmitter(self.archive, iso_sigma=config.iso_sigma, line_sigma=config.line_sigma,
-                                 initial_solutions=start, bounds=[(0.0, 1.0)] * dimension,
-                                 batch_size=config.batch, seed=seed + 1)
-        self.scheduler = Scheduler(self.archive, [emitter])
+        self.scheduler = Scheduler(self.archive, _emitters(self.archive, dimension, config, seed))
 
     def ask(self) -> np.ndarray:
         asked: np.ndarray = np.clip(self.scheduler.ask(), 0.0, 1.0)  # float noise past a bound
@@ -120,6 +115,33 @@ class MapElites:
                 f"({100 * stats.coverage:.0f}%)  best {best}  {rate:.1f} eval/s  eta {_duration(eta)}")
 
 
+def _emitters(archive: object, dimension: int, config: RepertoireConfig, seed: int) -> list[object]:
+    """What proposes each batch: one Iso+LineDD emitter from uniform random policies, or
+    ``cma_emitters`` CMA-ME emitters (Fontaine et al. 2020: CMA-ES ranked by how much each
+    solution improves the archive, restarted where it stops improving), each from its own random
+    policy, sharing the batch. Both are seeded from the map's seed, so a resume asks the same."""
+    bounds = [(0.0, 1.0)] * dimension
+    rng = np.random.default_rng(seed)
+    if config.emitter == "isoline":
+        from ribs.emitters import IsoLineEmitter
+
+        return [IsoLineEmitter(archive, iso_sigma=config.iso_sigma, line_sigma=config.line_sigma,
+                               initial_solutions=rng.random((config.batch, dimension)), bounds=bounds,
+                               batch_size=config.batch, seed=seed + 1)]
+    from ribs.emitters import EvolutionStrategyEmitter
+
+    count = config.cma_emitters
+    if config.batch < 2 * count:
+        raise ConfigError(f"repertoire.batch={config.batch} cannot be shared by repertoire.cma_emitters={count}: "
+                          f"each CMA-ES needs at least 2 policies a batch; set repertoire.batch={2 * count} or more, "
+                          f"or fewer emitters")
+    shares = [config.batch // count + (1 if i < config.batch % count else 0) for i in range(count)]
+    return [EvolutionStrategyEmitter(archive, x0=rng.random(dimension), sigma0=config.cma_sigma, ranker="2imp",
+                                     selection_rule="filter", restart_rule="no_improvement", bounds=bounds,
+                                     batch_size=share, seed=seed + 1 + i)
+            for i, share in enumerate(shares)]
+
+
 def _duration(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "-"
@@ -151,9 +173,15 @@ def metadata(run_plan: RunPlan, grid: Grid, dimension: int) -> dict[str, dict[st
         "repertoire": {"descriptors": json.dumps(list(grid.names)), "ranges": json.dumps(list(grid.ranges)),
                        "cells": json.dumps(list(grid.cells)), "worlds": str(settings.worlds),
                        "batch": str(settings.batch), "evaluations": str(_batches(settings) * settings.batch),
-                       "emitter": json.dumps({"name": "IsoLineEmitter", "iso_sigma": settings.iso_sigma,
-                                              "line_sigma": settings.line_sigma})},
+                       "emitter": json.dumps(_emitter_facts(settings))},
     }
+
+
+def _emitter_facts(settings: RepertoireConfig) -> dict[str, object]:
+    if settings.emitter == "isoline":
+        return {"name": "IsoLineEmitter", "iso_sigma": settings.iso_sigma, "line_sigma": settings.line_sigma}
+    return {"name": "EvolutionStrategyEmitter", "es": "cma_es", "ranker": "2imp", "emitters": settings.cma_emitters,
+            "sigma0": settings.cma_sigma}
 
 
 def _batches(settings: RepertoireConfig) -> int:

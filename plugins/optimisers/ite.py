@@ -6,15 +6,20 @@ the elite that works best *here*:
 
 - a Gaussian process over the map's descriptor space (each descriptor scaled onto [0, 1] by the
   map's grid), Matern 5/2 kernel of length scale ``length_scale`` (0.4 in the paper), unit
-  signal variance and noise variance ``noise`` (0.001);
+  signal variance and noise variance ``noise``: by default the trial-to-trial spread the map
+  itself measured (each elite scored in several worlds), never below the paper's 0.001, since a
+  GP that believes trials are exact chases a lucky one and sinks its neighbours for an unlucky one;
 - its prior mean is the map's simulated fitness, so the GP learns only the residual: how far
   reality is from the simulator, which spreads to the elites of similar behaviour;
 - fitness is in normalised units (divided by the map's best fitness), so the paper's settings
   keep their meaning whatever the fitness's scale;
 - each ask is the elite maximising the upper confidence bound ``mu + kappa sigma`` (kappa 0.05,
   as in the paper: the prior is trusted, exploration is mostly where the map says to look);
-- it stops (:meth:`Optimiser.stop`) once a trial reached ``stop_fraction`` (0.9) of the best
-  the model expects anywhere on the map: the paper's stopping rule.
+- it stops (:meth:`Optimiser.stop`) once a tried elite is expected to reach ``stop_fraction``
+  (0.9) of the best the model expects anywhere on the map: the paper's stopping rule, judged on
+  the model's estimate of the tried elite rather than its one noisy trial;
+- it recommends the tried elite the model expects most of (its trials pooled with its
+  neighbours'), not the luckiest single trial.
 
 The run's gait must be the map's gait with the same parameters and settings (a one-line error
 otherwise), and its fitness should be the map's. docs/adaptation.md shows the commands.
@@ -28,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitlab.contracts import Optimiser, SearchSpace
+from gaitlab.contracts import Optimiser, Recommendation, SearchSpace
 from gaitlab.errors import ConfigError
 from gaitlab.hookspecs import hookimpl
 from gaitlab.settings import setting
@@ -39,10 +44,12 @@ class IteConfig:
     repertoire: str = setting("", help="the map: a `gaitlab repertoire` run folder or its repertoire.mcap")
     kappa: float = setting(0.05, low=0.0, high=100.0, help="UCB exploration weight (normalised fitness units)")
     length_scale: float = setting(0.4, low=1e-3, high=100.0, help="Matern 5/2 length scale in the unit descriptor space")
-    noise: float = setting(0.001, low=1e-9, high=10.0, help="observation noise variance (normalised fitness units)")
+    noise: float = setting(0.0, low=0.0, high=10.0,
+                           help="observation noise variance (normalised fitness units); 0: the spread of the map's "
+                                "elites over its worlds, at least 0.001")
     stop_fraction: float = setting(0.9, low=0.0, high=10.0,
-                                   help="stop once a trial reaches this fraction of the best fitness the model "
-                                        "expects on the map (0: never stop early)")
+                                   help="stop once a tried elite is expected to reach this fraction of the best "
+                                        "the model expects on the map (0: never stop early)")
 
 
 class IteOptimiser(Optimiser[IteConfig]):
@@ -57,6 +64,7 @@ class IteOptimiser(Optimiser[IteConfig]):
         best = float(np.max(self.map.fitness))
         self.scale = best if best > 0 else 1.0  # the paper's units: the map's best gait is 1
         self.prior = self.map.fitness / self.scale
+        self.noise = self.config.noise or map_noise(self.map.worlds / self.scale)
         self.tried: list[int] = []      # the elite of each tell
         self.residuals: list[float] = []
         self._asked: int | None = None
@@ -87,16 +95,27 @@ class IteOptimiser(Optimiser[IteConfig]):
         return int(np.argmin(np.sum((self.map.policies - policy) ** 2, axis=1)))
 
     def stop(self) -> str:
-        """The paper's rule: a trial reached ``stop_fraction`` of the best the model expects."""
+        """The paper's rule: a tried elite is expected to reach ``stop_fraction`` of the best the
+        model expects anywhere."""
         if not self.history or self.config.stop_fraction <= 0:
             return ""
         mean, _ = self.posterior()
-        best_told = max(value for _, value in self.history) / self.scale
+        reached = float(np.max(mean[self.tried]))
         expected = float(np.max(mean))
-        if best_told < self.config.stop_fraction * expected:
+        if reached < self.config.stop_fraction * expected:
             return ""
-        return (f"a trial reached {best_told * self.scale:.4g}, at least {self.config.stop_fraction:g} of the best "
-                f"the model expects on the map ({expected * self.scale:.4g})")
+        return (f"a tried gait is expected to reach {reached * self.scale:.4g}, at least "
+                f"{self.config.stop_fraction:g} of the best the model expects on the map ({expected * self.scale:.4g})")
+
+    def recommend(self) -> Recommendation:
+        """The tried elite with the highest posterior mean: its own trials and its neighbours' pooled."""
+        if not self.tried:
+            return super().recommend()   # the base class's one-line error
+        mean, _ = self.posterior()
+        tried = np.array(sorted(set(self.tried)))
+        pick = int(tried[np.argmax(mean[tried])])
+        return Recommendation(self.map.policies[pick].copy(), float(mean[pick] * self.scale),
+                              "the tried gait the model expects most of")
 
     # ------------------------------------------------------------------ the model
 
@@ -105,7 +124,7 @@ class IteOptimiser(Optimiser[IteConfig]):
         if not self.tried:
             return self.prior.copy(), np.ones(len(self.prior))
         seen = self.points[self.tried]
-        gram = matern52(seen, seen, self.config.length_scale) + self.config.noise * np.eye(len(seen))
+        gram = matern52(seen, seen, self.config.length_scale) + self.noise * np.eye(len(seen))
         cross = matern52(self.points, seen, self.config.length_scale)
         factor = np.linalg.cholesky(gram)
         alpha = np.linalg.solve(factor.T, np.linalg.solve(factor, np.asarray(self.residuals)))
@@ -113,6 +132,15 @@ class IteOptimiser(Optimiser[IteConfig]):
         v = np.linalg.solve(factor, cross.T)
         variance = np.clip(1.0 - np.sum(v * v, axis=0), 0.0, None)
         return mean, np.sqrt(variance)
+
+
+def map_noise(worlds: np.ndarray, floor: float = 0.001) -> float:
+    """The variance of one trial about its elite's mean, from the map's per-world values
+    (normalised): pooled over the elites, at least ``floor`` (the paper's noise)."""
+    if worlds.ndim != 2 or worlds.shape[1] < 2:
+        return floor
+    spread = float(np.mean(np.var(worlds, axis=1, ddof=1)))
+    return max(floor, spread) if np.isfinite(spread) else floor
 
 
 def matern52(a: np.ndarray, b: np.ndarray, length_scale: float) -> np.ndarray:
