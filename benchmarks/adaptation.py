@@ -100,7 +100,7 @@ class Sizes:
     ceiling_runs: int = 2
     ceiling_bayes: int = 200
     ceiling_cmaes: int = 1000
-    map_emitter: str = ""          # repertoire.emitter of the maps ('' : the command's default)
+    map_settings: tuple[str, ...] = ()   # more repertoire.* settings of the maps, e.g. repertoire.descriptors=feet
 
     @classmethod
     def quick(cls) -> Sizes:
@@ -154,9 +154,9 @@ def build_map(folder: Path, engine: str, sizes: Sizes) -> Path:
     """``gaitlab repertoire`` in the engine's default world: the folder holding repertoire.mcap."""
     if not (folder / "repertoire.mcap").is_file():
         shutil.rmtree(folder, ignore_errors=True)
-        emitter = (f"repertoire.emitter={sizes.map_emitter}",) if sizes.map_emitter else ()
         gaitlab("repertoire", f"gait={GAIT}", f"robot={engine}", f"repertoire.evaluations={sizes.map_evaluations}",
-                f"repertoire.worlds={sizes.map_worlds}", *emitter, f"seed={MAP_SEED}", f"hydra.run.dir={folder}")
+                f"repertoire.worlds={sizes.map_worlds}", *sizes.map_settings, f"seed={MAP_SEED}",
+                f"hydra.run.dir={folder}")
     if not (folder / "repertoire.mcap").is_file():
         raise SystemExit(f"`gaitlab repertoire` wrote no {folder / 'repertoire.mcap'}; the ite rows need a map there")
     return folder
@@ -425,7 +425,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 seeds, short ceilings, 8 judge repeats")
     parser.add_argument("--only", choices=("ite", "bayes"), help="only the ite rows, or only the two bayes rows")
-    parser.add_argument("--map-emitter", default="", help="repertoire.emitter of the maps (default: the command's)")
+    parser.add_argument("--map", action="append", default=[], metavar="repertoire.KEY=VALUE",
+                        help="a setting of the maps (repeatable), e.g. --map repertoire.descriptors=feet")
     parser.add_argument("--worlds", default="", help="comma-separated substrings of the world names to run")
     parser.add_argument("--work", type=Path, help="folder for the maps and runs (kept; finished runs are reused)")
     parser.add_argument("--json", type=Path, help="save the results")
@@ -440,7 +441,7 @@ def main() -> None:
     from gaitlab.registry import Registry
 
     registry = Registry.load()
-    sizes = dataclasses.replace(Sizes.quick() if args.quick else Sizes(), map_emitter=args.map_emitter)
+    sizes = dataclasses.replace(Sizes.quick() if args.quick else Sizes(), map_settings=tuple(args.map))
     methods = [m for m in METHODS if not args.only or (m == "ite") == (args.only == "ite")]
     worlds = [w for w in WORLDS if not args.worlds or any(s in w.name for s in args.worlds.split(","))]
     missing = {w.engine for w in worlds} | {w.source for w in worlds}
@@ -467,7 +468,8 @@ def _print(results: list[WorldResult], sizes: dict, figure_path: Path | None) ->
     print(f"gait {GAIT}, {sizes['seeds']} seeds per world, judged over {sizes['judge_repeats']} noisy trials "
           f"in fixed judge worlds; ceiling: {sizes['ceiling_runs']} x bayes {sizes['ceiling_bayes']} trials + "
           f"{sizes['ceiling_runs']} x cmaes {sizes['ceiling_cmaes']} trials per world; prior runs: bayes "
-          f"{sizes['prior_budget']} trials in the map's world. Median judged fitness (share of ceiling); "
+          f"{sizes['prior_budget']} trials in the map's world; maps: {' '.join(sizes.get('map_settings') or ['defaults'])}. "
+          f"Median judged fitness (share of ceiling); "
           f"a ceiling marked (run) is a benchmark run's judged recommendation that beat the long runs:\n")
     print(table(results, sizes))
     print("\nTargets:\n")

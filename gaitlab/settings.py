@@ -229,7 +229,12 @@ class RepertoireConfig:
                            help="local worker processes (0: one per core); ignored with repertoire.cluster")
     cluster: str = setting("", help="address of a Dask distributed scheduler, e.g. tcp://10.0.0.5:8786, to "
                                     "evaluate on its workers ('' evaluates on this machine)")
-    cells: list[int] = setting([20, 20], low=1, high=1000, help="grid cells along (speed, turn)")
+    descriptors: str = setting("wheels", choices=("wheels", "feet"),
+                               help="what places a gait in the grid: wheels (forward and turning speed from the "
+                                    "encoders) or feet (duty factor, stride and press of the commanded feet)")
+    cells: list[int] = setting([20, 20], low=1, high=1000, help="with descriptors=wheels: grid cells along (speed, turn)")
+    feet_cells: list[int] = setting([8, 8, 8], low=1, high=1000,
+                                    help="with descriptors=feet: grid cells along (duty, stride, press), each over [0, 1]")
     speed_range: list[float] = setting([-0.05, 0.15], low=-100.0, high=100.0,
                                        help="forward speed (m/s) the grid spans; faster or slower gaits go in the edge cells")
     turn_range: list[float] = setting([-0.01, 0.01], low=-100.0, high=100.0,

@@ -8,6 +8,7 @@ their own, compared batch by batch with an uninterrupted build in this process.
 from __future__ import annotations
 
 import json
+import math
 import re
 import signal
 import time
@@ -25,11 +26,13 @@ from gaitlab import composition, runner
 from gaitlab.checks import check_optimiser
 from gaitlab.errors import ConfigError
 from gaitlab.plugins.optimisers.ite import IteConfig, IteOptimiser
+from gaitlab.contracts import Telemetry
 from gaitlab.recording import read_record
 from gaitlab.recording.maps import BATCH_TOPIC, ELITE_TOPIC, read_map
 from gaitlab.registry import Registry
 from gaitlab.repertoire import load, workers
 from gaitlab.repertoire.build import build, resume as resume_map
+from gaitlab.repertoire.descriptors import feet_descriptors, leg_reach
 from gaitlab.repertoire.heatmap import fitness_grid
 from gaitlab.resume import resume
 
@@ -358,3 +361,67 @@ def test_ite_takes_its_trial_noise_from_the_spread_of_the_map_over_its_worlds(ti
     spread = np.var(repertoire.worlds, axis=1, ddof=1).mean() / optimiser.scale ** 2
     assert optimiser.noise == pytest.approx(max(spread, 0.001))
     assert IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.02), 3).noise == 0.02
+
+
+# ----------------------------------------------------------------------------- the feet descriptors
+
+
+def _commanded(motion, angles_per_step: list[list[float]]) -> Telemetry:
+    """A trial's commands: every leg of ``motion`` at the same (coxa, femur, tibia) angles each step."""
+    joints = tuple(j for leg in motion.legs for j in leg)
+    t = np.linspace(0.0, 1.0, len(angles_per_step))
+    deg = np.array([[a for _ in motion.legs for a in step] for step in angles_per_step], dtype=float)
+    return Telemetry(encoder_t=t, encoder_counts=np.zeros((len(t), 2)), command_t=t, command_deg=deg, joints=joints)
+
+
+def test_feet_descriptors_tell_a_foot_kept_up_from_one_pressed_down_and_swept():
+    from gaitlab.plugins.robots.pymunk import PymunkRobot
+
+    robot = PymunkRobot(seed=0)
+    motion = robot.motion()
+    reach = leg_reach(motion, robot.joint_limits())
+    lifted = feet_descriptors(_commanded(motion, [[90, 170, 90]] * 40), motion, reach)
+    assert lifted == [0.0, 0.0, 0.0]
+    sweep = [[60 + 60 * abs(math.sin(k / 10)), 59, 90] for k in range(40)]   # the femur down, the coxa swinging
+    duty, stride, press = feet_descriptors(_commanded(motion, sweep), motion, reach)
+    assert duty == 1.0 and 0.1 < stride <= 1.0 and 0.0 < press <= 1.0
+    half = [[90, 59, 90]] * 20 + [[90, 170, 90]] * 20
+    assert feet_descriptors(_commanded(motion, half), motion, reach)[0] == pytest.approx(0.5, abs=0.05)
+
+
+def test_the_deepest_press_and_widest_stride_within_the_joint_limits_score_one():
+    from gaitlab.plugins.robots.pymunk import PymunkRobot
+
+    robot = PymunkRobot(seed=0)
+    motion, limits = robot.motion(), robot.joint_limits()
+    reach = leg_reach(motion, limits)
+    assert reach.press_m < motion.femur_m + motion.tibia_m and reach.stride_m > 0.05
+    # every table within the limits scores within [0, 1], and some reach the ends
+    rng = np.random.default_rng(5)
+    lows, highs = zip(*(limits[j] for j in motion.legs[0]))
+    scores = np.array([feet_descriptors(_commanded(motion, rng.uniform(lows, highs, (30, 3)).tolist()), motion, reach)
+                       for _ in range(200)])
+    assert ((scores >= 0) & (scores <= 1)).all() and scores[:, 2].max() > 0.8
+
+
+def test_a_map_by_feet_places_its_elites_on_the_unit_cube_and_ite_adapts_from_it(outside):
+    result = run_gaitlab("repertoire", *TINY, *MAP, "repertoire.descriptors=feet", "repertoire.feet_cells=[4,4,4]",
+                         "hydra.run.dir=feet", cwd=outside)
+    assert result.code == 0, result.stderr
+    repertoire = load(outside / "feet")
+    assert repertoire.descriptor_names == ("duty", "stride", "press") and repertoire.grid == (4, 4, 4)
+    assert ((repertoire.descriptors >= 0) & (repertoire.descriptors <= 1)).all() and len(repertoire) > 4
+    assert len({tuple(c) for c in repertoire.cells}) == len(repertoire)
+    adapt = run_gaitlab(*ITE, f"optimiser.repertoire={outside / 'feet'}", "budget=3", "optimiser.stop_fraction=0",
+                        "hydra.run.dir=adapt-feet", cwd=outside)
+    assert adapt.code == 0, adapt.stderr
+    assert len(read_record(outside / "adapt-feet" / "trials.mcap").trials) == 3
+    report = run_gaitlab("report", str(outside / "feet"), cwd=outside)
+    assert report.code == 0, report.stderr
+
+
+def test_the_crawler_cannot_be_mapped_by_its_feet_in_one_line(outside):
+    result = run_gaitlab("repertoire", "experiment=crawler", "repertoire.descriptors=feet", "repertoire.evaluations=10",
+                         "hydra.run.dir=c", cwd=outside)
+    assert result.code == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "has no leg model" in result.stderr and "repertoire.descriptors=wheels" in result.stderr

@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,10 +32,14 @@ from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError, RecordError
 from gaitlab.recording.maps import DONE_METADATA, MAP_RECORD, BatchMessage, EliteMessage, MapRecord, MapRecorder, read_map
 from gaitlab.recording.writer import sync_folder
-from gaitlab.repertoire.descriptors import NAMES
+from gaitlab.repertoire.descriptors import FEET_NAMES, NAMES
 from gaitlab.repertoire.evaluate import Spec
 from gaitlab.repertoire.workers import Pool, pool_for
 from gaitlab.settings import RepertoireConfig
+
+if TYPE_CHECKING:   # pyribs loads its numba kernels on import (seconds): only when a map is built
+    from ribs.archives import ArchiveBase
+    from ribs.emitters import EmitterBase
 
 #: a resumed ask may differ from the recorded policy by float noise only
 POLICY_TOLERANCE = 1e-9
@@ -53,6 +58,11 @@ class Grid:
     @classmethod
     def of(cls, config: RepertoireConfig) -> Grid:
         """The grid the settings ask for; ConfigError naming the setting when it cannot be one."""
+        if config.descriptors == "feet":
+            if len(config.feet_cells) != len(FEET_NAMES):
+                raise ConfigError(f"repertoire.feet_cells={list(config.feet_cells)} needs {len(FEET_NAMES)} counts, "
+                                  f"one per descriptor ({', '.join(FEET_NAMES)}), e.g. repertoire.feet_cells=[8,8,8]")
+            return cls(FEET_NAMES, ((0.0, 1.0),) * len(FEET_NAMES), tuple(int(c) for c in config.feet_cells))
         if len(config.cells) != len(NAMES):
             raise ConfigError(f"repertoire.cells={list(config.cells)} needs {len(NAMES)} counts, one per descriptor "
                               f"({', '.join(NAMES)}), e.g. repertoire.cells=[20,20]")
@@ -115,7 +125,7 @@ class MapElites:
                 f"({100 * stats.coverage:.0f}%)  best {best}  {rate:.1f} eval/s  eta {_duration(eta)}")
 
 
-def _emitters(archive: object, dimension: int, config: RepertoireConfig, seed: int) -> list[object]:
+def _emitters(archive: ArchiveBase, dimension: int, config: RepertoireConfig, seed: int) -> list[EmitterBase]:
     """What proposes each batch: one Iso+LineDD emitter from uniform random policies, or
     ``cma_emitters`` CMA-ME emitters (Fontaine et al. 2020: CMA-ES ranked by how much each
     solution improves the archive, restarted where it stops improving), each from its own random

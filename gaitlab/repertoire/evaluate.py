@@ -24,7 +24,8 @@ from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError
 from gaitlab.events import Kind, Outcome
 from gaitlab.outcomes import decide, rules_for
-from gaitlab.repertoire.descriptors import wheel_descriptors
+from gaitlab.contracts import Telemetry
+from gaitlab.repertoire.descriptors import feet_descriptors, leg_reach, wheel_descriptors
 from gaitlab.trials import TrialExecutor
 
 
@@ -58,23 +59,35 @@ class Evaluator:
         check_simulator(choices["robot"].info.cls, self.names["robot"])  # before a real robot is even built
         self.robot = choices["robot"].info.cls(choices["robot"].config, run_plan.seed)
         self.executor = TrialExecutor(gait, fitness, self.robot, run_plan.protocol, run_plan.settings, self.names)
-        motion = self.robot.motion()
-        self.metres_per_pulse = motion.metres_per_pulse if motion is not None else 1.0
+        self.motion = self.robot.motion()
+        self.metres_per_pulse = self.motion.metres_per_pulse if self.motion is not None else 1.0
+        self.by_feet = run_plan.settings.repertoire.descriptors == "feet"
+        if self.by_feet and self.motion is None:
+            raise ConfigError(f"{self.names['robot']} has no leg model (Robot.motion()), so its gaits' feet cannot "
+                              f"be described; use repertoire.descriptors=wheels")
+        self.reach = leg_reach(self.motion, self.robot.joint_limits()) if self.by_feet and self.motion else None
         self.robot.connect()
 
     def evaluate(self, policy: np.ndarray) -> Evaluation:
         """The policy's value and descriptors in each world, and their means."""
-        values, outcomes, described = [], [], []
+        values, outcomes, described = [], [], []   # described: the worlds whose gait could be placed
         for world in range(1, self.worlds + 1):
             measured = self.executor.attempt(Kind.TRIAL, world, 1, policy)
             event = measured.event
             values.append(self._told(event.outcome, event.fitness))
             outcomes.append(event.outcome.value)
-            if event.measured:
-                described.append(wheel_descriptors(measured.telemetry.final_counts, self.plan.protocol.gait_s,
-                                                   self.metres_per_pulse))
-        descriptors = np.mean(described, axis=0).tolist() if described else [0.0, 0.0]
+            place = self.describe(measured.telemetry) if event.measured else None
+            if place is not None:
+                described.append(place)
+        descriptors = np.mean(described, axis=0).tolist() if described else [0.0] * (3 if self.by_feet else 2)
         return Evaluation(float(np.mean(values)), descriptors, values, outcomes)
+
+    def describe(self, telemetry: Telemetry) -> list[float] | None:
+        """Where a measured trial puts its gait in the map's grid (None: its feet cannot be told)."""
+        if self.by_feet:
+            assert self.motion is not None and self.reach is not None   # refused at construction
+            return feet_descriptors(telemetry, self.motion, self.reach)
+        return wheel_descriptors(telemetry.final_counts, self.plan.protocol.gait_s, self.metres_per_pulse)
 
     def _told(self, outcome: Outcome, fitness: float) -> float:
         """What the run would tell for this outcome, retries skipped (a world's noise is fixed, so a

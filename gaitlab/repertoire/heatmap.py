@@ -1,7 +1,8 @@
 """``gaitlab report`` of a map: the map as a heat map, and a Markdown summary.
 
 - ``map.png``: each cell of the grid coloured by its elite's fitness (the mean over the map's
-  worlds), empty cells blank; forward speed across, turning speed up;
+  worlds), empty cells blank; the first descriptor across, the second up (forward and turning
+  speed; duty factor and stride, each cell the best press);
 - ``report.md``: the plugins, the grid, the coverage, the best elite and the evaluations.
 """
 
@@ -22,13 +23,19 @@ def fitness_grid(repertoire: Repertoire) -> np.ndarray:
 
 
 def map_figure(repertoire: Repertoire, path: Path) -> Path:
-    """The heat map of the map's fitness over its two descriptors."""
+    """The heat map of the map's fitness over its first two descriptors (with more, each cell
+    shows the best elite along the others)."""
     from gaitlab.figures import pyplot, save
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
-    (x_low, x_high), (y_low, y_high) = repertoire.ranges
-    image = ax.imshow(fitness_grid(repertoire).T, origin="lower", aspect="auto", cmap="viridis",
+    (x_low, x_high), (y_low, y_high) = repertoire.ranges[:2]
+    grid = fitness_grid(repertoire)
+    if grid.ndim > 2:
+        filled = ~np.isnan(grid)
+        grid = np.where(filled.any(axis=tuple(range(2, grid.ndim))),
+                        np.nanmax(np.where(filled, grid, -np.inf), axis=tuple(range(2, grid.ndim))), np.nan)
+    image = ax.imshow(grid.T, origin="lower", aspect="auto", cmap="viridis",
                       extent=(x_low, x_high, y_low, y_high), interpolation="nearest")
     fig.colorbar(image, ax=ax, label=f"fitness ({repertoire.fitness_name}), mean of {repertoire.worlds.shape[1]} worlds")
     ax.set_xlabel(_label(repertoire.descriptor_names[0]))
@@ -38,7 +45,8 @@ def map_figure(repertoire: Repertoire, path: Path) -> Path:
 
 
 def _label(name: str) -> str:
-    return {"speed_m_s": "forward speed (m/s)", "turn_m_s": "turning speed (m/s)"}.get(name, name)
+    return {"speed_m_s": "forward speed (m/s)", "turn_m_s": "turning speed (m/s)", "duty": "duty factor (share down)",
+            "stride": "stride (share of the leg's span)", "press": "press (share of femur + tibia)"}.get(name, name)
 
 
 def map_markdown(repertoire: Repertoire, figure: Path) -> str:
