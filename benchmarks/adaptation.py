@@ -309,6 +309,14 @@ def measure_world(world: World, work: Path, sizes: Sizes, methods: list[str], so
     best_run = max((v for per_k in result.judged.values() for vs in per_k.values() for v in vs), default=-np.inf)
     if best_run > result.ceiling:
         result.ceiling, result.ceiling_from = best_run, "a benchmark run (beat the long runs)"
+    return with_the_maps_best(result)
+
+
+def with_the_maps_best(result: WorldResult) -> WorldResult:
+    """The ceiling raised to the best gait the map holds in the world, where that is better: the
+    ceiling is the best gait known there."""
+    if math.isfinite(result.map_holds) and result.map_holds > result.ceiling:
+        result.ceiling, result.ceiling_from = result.map_holds, "the map's best gait here"
     return result
 
 
@@ -342,7 +350,7 @@ def table(results: list[WorldResult], sizes: dict) -> str:
             + "---:|" * len(marks))
     lines = [head]
     for r in results:
-        ceiling = f"{r.ceiling:.0f}" + ("" if r.ceiling_from == "long runs" else " (run)")
+        ceiling = f"{r.ceiling:.0f}" + {"long runs": "", "the map's best gait here": " (map)"}.get(r.ceiling_from, " (run)")
         for method in METHODS:
             if method in r.skipped:
                 lines.append(f"| {r.world} | {ceiling} | {method} | skipped: {r.skipped[method]} |"
@@ -425,6 +433,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 seeds, short ceilings, 8 judge repeats")
     parser.add_argument("--only", choices=("ite", "bayes"), help="only the ite rows, or only the two bayes rows")
+    parser.add_argument("--map-evaluations", type=int, help="the maps' evaluations (default: 20000, 2000 with --quick)")
+    parser.add_argument("--map-worlds", type=int, help="the maps' worlds (default: 3, 2 with --quick)")
     parser.add_argument("--map", action="append", default=[], metavar="repertoire.KEY=VALUE",
                         help="a setting of the maps (repeatable), e.g. --map repertoire.descriptors=feet")
     parser.add_argument("--worlds", default="", help="comma-separated substrings of the world names to run")
@@ -435,13 +445,16 @@ def main() -> None:
     args = parser.parse_args()
     if args.report:
         saved = json.loads(args.report.read_text())
-        results = [WorldResult(**r) for r in saved["results"]]
+        results = [with_the_maps_best(WorldResult(**r)) for r in saved["results"]]
         return _print(results, saved["sizes"], args.figure)
     os.environ.setdefault("OMP_NUM_THREADS", "1")   # one worker: leave the other core to others
     from gaitlab.registry import Registry
 
     registry = Registry.load()
-    sizes = dataclasses.replace(Sizes.quick() if args.quick else Sizes(), map_settings=tuple(args.map))
+    sizes = Sizes.quick() if args.quick else Sizes()
+    sizes = dataclasses.replace(sizes, map_settings=tuple(args.map),
+                                map_evaluations=args.map_evaluations or sizes.map_evaluations,
+                                map_worlds=args.map_worlds or sizes.map_worlds)
     methods = [m for m in METHODS if not args.only or (m == "ite") == (args.only == "ite")]
     worlds = [w for w in WORLDS if not args.worlds or any(s in w.name for s in args.worlds.split(","))]
     missing = {w.engine for w in worlds} | {w.source for w in worlds}
@@ -468,9 +481,11 @@ def _print(results: list[WorldResult], sizes: dict, figure_path: Path | None) ->
     print(f"gait {GAIT}, {sizes['seeds']} seeds per world, judged over {sizes['judge_repeats']} noisy trials "
           f"in fixed judge worlds; ceiling: {sizes['ceiling_runs']} x bayes {sizes['ceiling_bayes']} trials + "
           f"{sizes['ceiling_runs']} x cmaes {sizes['ceiling_cmaes']} trials per world; prior runs: bayes "
-          f"{sizes['prior_budget']} trials in the map's world; maps: {' '.join(sizes.get('map_settings') or ['defaults'])}. "
+          f"{sizes['prior_budget']} trials in the map's world; maps: {sizes['map_evaluations']} evaluations x {sizes['map_worlds']} "
+          f"worlds, {' '.join(sizes.get('map_settings') or ['default settings'])}. "
           f"Median judged fitness (share of ceiling); "
-          f"a ceiling marked (run) is a benchmark run's judged recommendation that beat the long runs:\n")
+          f"a ceiling marked (run) is a benchmark run's judged recommendation that beat the long runs, (map) the "
+          f"best gait the map holds there:\n")
     print(table(results, sizes))
     print("\nTargets:\n")
     print(targets(results))

@@ -229,9 +229,9 @@ class RepertoireConfig:
                            help="local worker processes (0: one per core); ignored with repertoire.cluster")
     cluster: str = setting("", help="address of a Dask distributed scheduler, e.g. tcp://10.0.0.5:8786, to "
                                     "evaluate on its workers ('' evaluates on this machine)")
-    descriptors: str = setting("wheels", choices=("wheels", "feet"),
-                               help="what places a gait in the grid: wheels (forward and turning speed from the "
-                                    "encoders) or feet (duty factor, stride and press of the commanded feet)")
+    descriptors: str = setting("feet", choices=("feet", "wheels"),
+                               help="what places a gait in the grid: feet (duty factor, stride and press of the "
+                                    "commanded feet) or wheels (forward and turning speed from the encoders)")
     cells: list[int] = setting([20, 20], low=1, high=1000, help="with descriptors=wheels: grid cells along (speed, turn)")
     feet_cells: list[int] = setting([8, 8, 8], low=1, high=1000,
                                     help="with descriptors=feet: grid cells along (duty, stride, press), each over [0, 1]")

@@ -122,11 +122,13 @@ def test_a_real_robot_is_refused_in_one_line(outside):
     assert not (outside / "m" / "repertoire.mcap").exists()
 
 
-@pytest.mark.parametrize("setting, says", [("repertoire.speed_range=[0.1,0.0]", "speed_range=[0.1, 0.0] is not a range"),
-                                           ("repertoire.cells=[20]", "needs 2 counts, one per descriptor")])
-def test_a_grid_that_cannot_be_is_refused_before_anything_is_written(tmp_path, setting, says):
+@pytest.mark.parametrize("settings, says", [
+    (("repertoire.descriptors=wheels", "repertoire.speed_range=[0.1,0.0]"), "speed_range=[0.1, 0.0] is not a range"),
+    (("repertoire.descriptors=wheels", "repertoire.cells=[20]"), "needs 2 counts, one per descriptor"),
+    (("repertoire.feet_cells=[8,8]",), "needs 3 counts, one per descriptor (duty, stride, press)")])
+def test_a_grid_that_cannot_be_is_refused_before_anything_is_written(tmp_path, settings, says):
     with pytest.raises(ConfigError, match=re.escape(says)):
-        build(plan_of(*TINY, setting), tmp_path)
+        build(plan_of(*TINY, *settings), tmp_path)
     assert not (tmp_path / "repertoire.mcap").exists()
 
 
@@ -418,6 +420,15 @@ def test_a_map_by_feet_places_its_elites_on_the_unit_cube_and_ite_adapts_from_it
     assert len(read_record(outside / "adapt-feet" / "trials.mcap").trials) == 3
     report = run_gaitlab("report", str(outside / "feet"), cwd=outside)
     assert report.code == 0, report.stderr
+
+
+def test_a_map_by_wheels_places_its_elites_by_speed_and_turn(outside):
+    result = run_gaitlab("repertoire", *TINY, *MAP, "repertoire.descriptors=wheels", "hydra.run.dir=wheels", cwd=outside)
+    assert result.code == 0, result.stderr
+    repertoire = load(outside / "wheels")
+    assert repertoire.descriptor_names == ("speed_m_s", "turn_m_s") and repertoire.grid == (20, 20)
+    speed = repertoire.descriptors[:, 0]
+    assert speed.min() < speed.max() and len(repertoire) > 4
 
 
 def test_the_crawler_cannot_be_mapped_by_its_feet_in_one_line(outside):
