@@ -33,7 +33,7 @@ from gaitlab.registry import Registry
 from gaitlab.repertoire import load, workers
 from gaitlab.repertoire.build import build, resume as resume_map
 from gaitlab.repertoire.descriptors import feet_descriptors, leg_reach
-from gaitlab.repertoire.heatmap import fitness_grid
+from gaitlab.repertoire.heatmap import drawn_grid, fitness_grid
 from gaitlab.resume import resume
 
 REGISTRY = Registry.load()
@@ -101,7 +101,7 @@ def test_each_elite_is_the_best_evaluation_of_its_cell(tiny_map):
     assert {tuple(c) for c in repertoire.cells} == set(best)
     for cell, fitness in zip(repertoire.cells, repertoire.fitness):
         assert fitness == pytest.approx(best[tuple(cell)])
-    assert repertoire.policies.shape == (len(repertoire), 9) and repertoire.descriptors.shape == (len(repertoire), 2)
+    assert repertoire.policies.shape == (len(repertoire), 9) and repertoire.descriptors.shape == (len(repertoire), 3)
     assert repertoire.gait == "interp3" and repertoire.robot == "pymunk"
 
 
@@ -111,8 +111,12 @@ def test_report_draws_the_map_as_a_heat_map(tiny_map):
     assert (tiny_map / "report" / "map.png").read_bytes().startswith(b"\x89PNG")
     text = (tiny_map / "report" / "report.md").read_text()
     repertoire = load(tiny_map)
-    assert f"elites: {len(repertoire)} of 400 cells" in text
+    assert f"elites: {len(repertoire)} of 512 cells" in text
     assert np.count_nonzero(~np.isnan(fitness_grid(repertoire))) == len(repertoire)
+    drawn = drawn_grid(repertoire)   # duty across, stride up, each cell the best press
+    for (i, j), value in np.ndenumerate(drawn):
+        here = repertoire.fitness[(repertoire.cells[:, 0] == i) & (repertoire.cells[:, 1] == j)]
+        assert (np.isnan(value) and here.size == 0) or value == here.max()
 
 
 def test_a_real_robot_is_refused_in_one_line(outside):

@@ -23,3 +23,7 @@ robot:
 protocol:
   cycles: 5
 budget: 601
+# the crawler has no leg model of the platform (Robot.motion()), so a map of it places gaits
+# by the wheel descriptors, not by their feet
+repertoire:
+  descriptors: wheels

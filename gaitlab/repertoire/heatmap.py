@@ -22,6 +22,18 @@ def fitness_grid(repertoire: Repertoire) -> np.ndarray:
     return grid
 
 
+def drawn_grid(repertoire: Repertoire) -> np.ndarray:
+    """The grid over the first two descriptors, each cell the best elite along the others (NaN
+    where none is)."""
+    grid = fitness_grid(repertoire)
+    if grid.ndim <= 2:
+        return grid
+    others = tuple(range(2, grid.ndim))
+    filled = ~np.isnan(grid)
+    best: np.ndarray = np.where(filled.any(axis=others), np.max(np.where(filled, grid, -np.inf), axis=others), np.nan)
+    return best
+
+
 def map_figure(repertoire: Repertoire, path: Path) -> Path:
     """The heat map of the map's fitness over its first two descriptors (with more, each cell
     shows the best elite along the others)."""
@@ -30,12 +42,7 @@ def map_figure(repertoire: Repertoire, path: Path) -> Path:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     (x_low, x_high), (y_low, y_high) = repertoire.ranges[:2]
-    grid = fitness_grid(repertoire)
-    if grid.ndim > 2:
-        filled = ~np.isnan(grid)
-        grid = np.where(filled.any(axis=tuple(range(2, grid.ndim))),
-                        np.nanmax(np.where(filled, grid, -np.inf), axis=tuple(range(2, grid.ndim))), np.nan)
-    image = ax.imshow(grid.T, origin="lower", aspect="auto", cmap="viridis",
+    image = ax.imshow(drawn_grid(repertoire).T, origin="lower", aspect="auto", cmap="viridis",
                       extent=(x_low, x_high, y_low, y_high), interpolation="nearest")
     fig.colorbar(image, ax=ax, label=f"fitness ({repertoire.fitness_name}), mean of {repertoire.worlds.shape[1]} worlds")
     ax.set_xlabel(_label(repertoire.descriptor_names[0]))
