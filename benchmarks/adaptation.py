@@ -12,8 +12,9 @@ Everything runs through the ``gaitlab`` command a user types, one worker, sweepi
   repertoire.evaluations=N repertoire.worlds=K``, and a prior run, ``gaitlab optimiser=bayes
   budget=P`` (both with seeds of their own, never a benchmark seed);
 * per target world and method, ``gaitlab -m seed=0,...,S-1 ...``: ``optimiser=ite
-  optimiser.repertoire=MAP budget=30``; ``optimiser=bayes prior=PRIOR budget=30``; ``optimiser=bayes
-  budget=100`` from scratch;
+  optimiser.repertoire=MAP budget=30``, with the paper's stopping rule and without it
+  (``optimiser.stop_fraction=0``: every trial of the budget); ``optimiser=bayes prior=PRIOR
+  budget=30``; ``optimiser=bayes budget=100`` from scratch;
 * per target world, the ceiling: long runs in it (``--ceiling-bayes`` trials of ``bayes`` and
   ``--ceiling-cmaes`` of ``cmaes``, ``--ceiling-runs`` of each, seeds from 1 000 000), their
   recommendation judged every ``CEILING_EVERY`` trials and their best told trials judged too; any
@@ -61,7 +62,7 @@ PRIOR_SEED = 7_000             # the prior run in the map's world
 MAP_SEED = 7_001               # the map
 CEILING_SEED = 1_000_000       # long runs in each target world
 CEILING_EVERY = 25             # a long run's recommendation is judged every this many trials
-METHODS = ("ite", "bayes+prior", "bayes")
+METHODS = ("ite", "ite, no early stop", "bayes+prior", "bayes")
 
 
 @dataclass(frozen=True)
@@ -275,12 +276,14 @@ def measure_world(world: World, work: Path, sizes: Sizes, methods: list[str], so
     runs: dict[str, list[Path]] = {}
     for method in methods:
         say(f"{world.name}: {method}, {sizes.seeds} seeds")
-        if method == "ite":
+        if method.startswith("ite"):
             if "ite" not in sources[world.source]:
                 result.skipped[method] = sources[world.source].get("ite-missing", "no map")
                 continue
-            runs[method] = sweep(folder / "ite", seeds, *robot, "optimiser=ite",
-                                 f"optimiser.repertoire={sources[world.source]['ite']}", f"budget={max(CHECKPOINTS)}")
+            go_on = ("optimiser.stop_fraction=0",) if method != "ite" else ()   # every trial of the budget
+            runs[method] = sweep(folder / ("ite" if method == "ite" else "ite-all"), seeds, *robot, "optimiser=ite",
+                                 f"optimiser.repertoire={sources[world.source]['ite']}", *go_on,
+                                 f"budget={max(CHECKPOINTS)}")
         elif method == "bayes+prior":
             runs[method] = sweep(folder / "bayes-prior", seeds, *robot, "optimiser=bayes",
                                  f"prior={sources[world.source]['prior']}", f"budget={max(CHECKPOINTS)}")
@@ -384,10 +387,12 @@ def targets(results: list[WorldResult]) -> str:
                          f"{r.ceiling:.0f}), so no share of it can be judged |")
             continue
         share = _median(r.judged["ite"]["15"]) / r.ceiling
-        ite, scratch = _median(r.judged["ite"]["15"]), _median(r.judged["bayes"][str(SCRATCH_LONG)])
+        ite = _median(r.judged["ite"]["15"])
+        scratch = _median(r.judged["bayes"][str(SCRATCH_LONG)]) if "bayes" in r.judged else math.nan
         met = share >= 0.9 and ite > scratch
         why = [] if met else ([f"{100 * (0.9 - share):.0f} points short of 90%"] if share < 0.9 else []) + \
-            ([f"{scratch - ite:.0f} below bayes @100"] if ite <= scratch else [])
+            ([f"{scratch - ite:.0f} below bayes @100"] if ite <= scratch else []) + \
+            (["bayes @100 not measured"] if math.isnan(scratch) else [])
         holds = _percent(r.map_holds, r.ceiling) if math.isfinite(r.map_holds) else "-"
         lines.append(f"| {r.world} | {100 * share:.0f}% | {ite:.0f} vs {scratch:.0f} | {holds} | "
                      f"{'yes' if met else 'no: ' + '; '.join(why)} |")
@@ -455,7 +460,7 @@ def main() -> None:
     sizes = dataclasses.replace(sizes, map_settings=tuple(args.map),
                                 map_evaluations=args.map_evaluations or sizes.map_evaluations,
                                 map_worlds=args.map_worlds or sizes.map_worlds)
-    methods = [m for m in METHODS if not args.only or (m == "ite") == (args.only == "ite")]
+    methods = [m for m in METHODS if not args.only or m.startswith("ite") == (args.only == "ite")]
     worlds = [w for w in WORLDS if not args.worlds or any(s in w.name for s in args.worlds.split(","))]
     missing = {w.engine for w in worlds} | {w.source for w in worlds}
     missing -= set(registry.names("robot"))
@@ -466,7 +471,8 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     say = lambda text: print(f"[{time.monotonic() - started:7.0f} s] {text}", file=sys.stderr, flush=True)
-    sources = prepare_sources(work, sizes, {w.source for w in worlds}, "ite" in methods, registry, say)
+    sources = prepare_sources(work, sizes, {w.source for w in worlds}, any(m.startswith("ite") for m in methods),
+                              registry, say)
     results: list[WorldResult] = []
     for world in worlds:   # saved after each world, so a long benchmark cut short keeps what it measured
         results.append(measure_world(world, work, sizes, methods, sources, registry, say))
