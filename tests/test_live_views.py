@@ -60,7 +60,7 @@ def test_asking_an_optimiser_for_its_recommendation_after_every_tell_changes_non
     cls = Registry.load().get("optimiser", name).cls
     config = cls.conformance_config()
     if config is None:
-        pytest.skip(f"optimiser {name!r} needs a map to build; it recommends with the base class's best observation")
+        pytest.skip(f"optimiser {name!r} needs a map to build; tests/test_repertoire.py checks it on one")
     space = SearchSpace(tuple(f"p{i}" for i in range(4)), (None,) * 4)
     asks: dict[bool, list[np.ndarray]] = {}
     for recommending in (False, True):

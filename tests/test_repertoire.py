@@ -440,3 +440,18 @@ def test_the_crawler_cannot_be_mapped_by_its_feet_in_one_line(outside):
                          "hydra.run.dir=c", cwd=outside)
     assert result.code == 2 and result.stderr.count("\n") == 1, result.stderr
     assert "has no leg model" in result.stderr and "repertoire.descriptors=wheels" in result.stderr
+
+
+def test_asking_ite_for_its_recommendation_after_every_tell_changes_none_of_its_asks(tiny_map):
+    """The live view asks for the recommendation after every tell: it must not change the run."""
+    asks: dict[bool, list[list[float]]] = {}
+    for recommending in (False, True):
+        optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), stop_fraction=0), 3)
+        asks[recommending] = []
+        for k in range(8):
+            policy = optimiser.ask()
+            asks[recommending].append(policy.tolist())
+            optimiser.tell(policy, optimiser.scale * (0.5 + 0.05 * k))
+            if recommending:
+                optimiser.recommend()
+    assert asks[False] == asks[True]

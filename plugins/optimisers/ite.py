@@ -97,7 +97,7 @@ class IteOptimiser(Optimiser[IteConfig]):
     def stop(self) -> str:
         """The paper's rule: a tried elite is expected to reach ``stop_fraction`` of the best the
         model expects anywhere."""
-        if not self.history or self.config.stop_fraction <= 0:
+        if not self.tried or self.config.stop_fraction <= 0:
             return ""
         mean, _ = self.posterior()
         reached = float(np.max(mean[self.tried]))
