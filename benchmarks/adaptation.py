@@ -401,11 +401,9 @@ def targets(results: list[WorldResult]) -> str:
 
 def figure(results: list[WorldResult], path: Path) -> None:
     """Median judged fitness (share of the world's ceiling) against trials, a panel per world."""
-    import matplotlib
+    from gaitlab.figures import pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     cols = 5
     rows = (len(results) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), squeeze=False, sharey=True)
@@ -427,8 +425,7 @@ def figure(results: list[WorldResult], path: Path) -> None:
     for ax in list(axes.flat)[len(results):]:
         ax.axis("off")
     axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save(fig, path)
 
 
 # ----------------------------------------------------------------------------- main

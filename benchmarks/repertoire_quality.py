@@ -59,19 +59,12 @@ def build_map(folder: Path, engine: str, kind: str, evaluations: int, worlds: in
     return folder
 
 
-def plan_of(*overrides: str):  # type: ignore[no-untyped-def]
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
+def plan_of(registry, *overrides: str):  # type: ignore[no-untyped-def]
+    """The plan of ``gaitlab OVERRIDES``, composed and checked as the command does."""
     from gaitlab import composition
-    from gaitlab.registry import Registry
 
-    registry = Registry.load()
     composition.store_schemas(registry)
-    GlobalHydra.instance().clear()
-    with initialize_config_module(config_module=composition.CONFIG_MODULE, version_base=None):
-        cfg = compose(config_name=composition.CONFIG_NAME, overrides=list(overrides))
-    return composition.plan(cfg, registry)
+    return composition.plan(composition.compose_job(list(overrides), registry), registry)
 
 
 def main() -> None:
@@ -89,12 +82,11 @@ def main() -> None:
     from gaitlab.repertoire import load
 
     registry = Registry.load()
-
     started = time.monotonic()
     say = lambda text: print(f"[{time.monotonic() - started:6.0f} s] {text}", file=sys.stderr, flush=True)
     worlds = CHECK_WORLDS[args.engine]
-    judges = {name: (Judge(plan_of("gait=interp4", f"robot={args.engine}", *o), 2),
-                     Judge(plan_of("gait=interp4", f"robot={args.engine}", *o), args.repeats)) for name, o in worlds}
+    plans = {name: plan_of(registry, "gait=interp4", f"robot={args.engine}", *o) for name, o in worlds}
+    judges = {name: (Judge(plan, 2), Judge(plan, args.repeats)) for name, plan in plans.items()}
     rows = []
     for kind in args.maps:
         say(f"map {kind}")

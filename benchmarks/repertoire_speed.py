@@ -20,9 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
-
 from gaitlab import composition
 from gaitlab.registry import Registry
 from gaitlab.repertoire.build import build
@@ -31,11 +28,9 @@ REGISTRY = Registry.load()
 
 
 def plan_of(*overrides: str) -> composition.RunPlan:
+    """The plan of ``gaitlab repertoire OVERRIDES``, composed and checked as the command does."""
     composition.store_schemas(REGISTRY)
-    GlobalHydra.instance().clear()
-    with initialize_config_module(config_module=composition.CONFIG_MODULE, version_base=None):
-        cfg = compose(config_name=composition.CONFIG_NAME, overrides=list(overrides))
-    return composition.plan(cfg, REGISTRY)
+    return composition.plan(composition.compose_job(list(overrides), REGISTRY), REGISTRY)
 
 
 def measure(workers: int, evaluations: int, batch: int, cluster: str) -> dict[str, float]:

@@ -206,6 +206,11 @@ class Motion:
         values["mirrored"] = tuple(values.get("mirrored", ()))
         return cls(**values)
 
+    @property
+    def mirrors(self) -> tuple[bool, ...]:
+        """Per leg, whether its servos act as 180 - s (a leg ``mirrored`` leaves out is not)."""
+        return tuple(self.mirrored) + (False,) * (len(self.legs) - len(self.mirrored))
+
 
 @dataclass(frozen=True)
 class Recommendation:

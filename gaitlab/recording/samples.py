@@ -123,9 +123,8 @@ def leg_points(angles: np.ndarray, motion: Motion, side: str) -> np.ndarray:
 
 def legs_of(angles: np.ndarray, joints: tuple[str, ...], motion: Motion) -> list[tuple[str, np.ndarray]]:
     """Each leg the angles hold, as (side, its points over time (n, 4, 3)), mirrored servos read as 180 - s."""
-    mirrored = tuple(motion.mirrored) + (False,) * len(motion.legs)
     out = []
-    for leg, mirror in zip(motion.legs, mirrored):
+    for leg, mirror in zip(motion.legs, motion.mirrors):
         if all(j in joints for j in leg):
             servo = np.asarray(angles, dtype=float)[:, [joints.index(j) for j in leg]]
             out.append((leg[0].split(".")[0], leg_points(180.0 - servo if mirror else servo, motion, leg[0].split(".")[0])))

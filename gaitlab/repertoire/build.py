@@ -168,7 +168,11 @@ def metadata(run_plan: RunPlan, grid: Grid, dimension: int) -> dict[str, dict[st
 
     settings = run_plan.settings.repertoire
     evaluator = Evaluator(run_plan, settings.worlds)
-    gait, robot = evaluator.executor.gait, evaluator.robot
+    try:
+        gait, robot = evaluator.executor.gait, evaluator.robot
+        described = json.dumps(robot.describe(), default=str)
+    finally:
+        evaluator.close()   # built for its facts only; the workers build their own
     names = {kind: f"{c.info.name} ({c.info.distribution} {c.info.version})"
              for kind, c in run_plan.choices.items() if kind != "optimiser"}
     return {
@@ -179,7 +183,7 @@ def metadata(run_plan: RunPlan, grid: Grid, dimension: int) -> dict[str, dict[st
         "gait": {"name": gait.name, "dimension": str(dimension),
                  "parameters": json.dumps([dataclasses.asdict(p) for p in gait.parameters])},
         "robot": {"name": run_plan.choices["robot"].info.name, "simulator": json.dumps(robot.simulator),
-                  "describe": json.dumps(robot.describe(), default=str)},
+                  "describe": described},
         "repertoire": {"descriptors": json.dumps(list(grid.names)), "ranges": json.dumps(list(grid.ranges)),
                        "cells": json.dumps(list(grid.cells)), "worlds": str(settings.worlds),
                        "batch": str(settings.batch), "evaluations": str(_batches(settings) * settings.batch),

@@ -62,7 +62,7 @@ def leg_reach(motion: Motion, limits: dict[str, tuple[float, float]], samples: i
     joints = motion.legs[0]
     spans = [np.linspace(*limits.get(j, (0.0, 180.0)), samples) for j in joints]
     angles = np.stack(np.meshgrid(*spans, indexing="ij"), axis=-1).reshape(-1, 3)
-    if motion.mirrored and motion.mirrored[0]:
+    if motion.mirrors[0]:
         angles = 180.0 - angles    # the servo angle s acts as 180 - s on a mirrored leg
     x, z = foot(angles, motion)
     height = z - motion.ground_z_m

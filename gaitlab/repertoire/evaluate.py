@@ -25,7 +25,7 @@ from gaitlab.errors import ConfigError
 from gaitlab.events import Kind, Outcome
 from gaitlab.outcomes import decide, rules_for
 from gaitlab.contracts import Telemetry
-from gaitlab.repertoire.descriptors import feet_descriptors, leg_reach, wheel_descriptors
+from gaitlab.repertoire.descriptors import FEET_NAMES, NAMES, feet_descriptors, leg_reach, wheel_descriptors
 from gaitlab.trials import TrialExecutor
 
 
@@ -79,7 +79,8 @@ class Evaluator:
             place = self.describe(measured.telemetry) if event.measured else None
             if place is not None:
                 described.append(place)
-        descriptors = np.mean(described, axis=0).tolist() if described else [0.0] * (3 if self.by_feet else 2)
+        unplaced = [0.0] * len(FEET_NAMES if self.by_feet else NAMES)   # no world measured the gait
+        descriptors = np.mean(described, axis=0).tolist() if described else unplaced
         return Evaluation(float(np.mean(values)), descriptors, values, outcomes)
 
     def describe(self, telemetry: Telemetry) -> list[float] | None:
