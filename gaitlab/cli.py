@@ -445,7 +445,7 @@ def _task(cfg: Any, registry: Registry) -> None:
     from hydra.types import RunMode
 
     from gaitlab import composition, console, runner
-    from gaitlab.runfolder import command_line, locked
+    from gaitlab.runfolder import command_line, locked, refusals_leave_no_config
 
     hydra_cfg = HydraConfig.get()
     out_dir = Path(hydra_cfg.runtime.output_dir)
@@ -453,11 +453,13 @@ def _task(cfg: Any, registry: Registry) -> None:
     label = _job_label(hydra_cfg) if multirun else ""
     op = _Operators(label, str(out_dir))
     try:
-        cfg = composition.replayed(cfg, registry, list(hydra_cfg.overrides.task))
-        with op.interrupts(), locked(out_dir, command_line()), op.live_until_done() as done:
-            summary = done(runner.run(cfg, registry, out_dir, operator=op, label=label, watch=op.watch,
-                                      samples=op.samples, told=op.told,
-                                      progress=console.print_progress if cfg.live else console.log_progress))
+        with op.interrupts(), locked(out_dir, command_line()), \
+                refusals_leave_no_config(out_dir, str(cfg.record), hydra_cfg.output_subdir):
+            cfg = composition.replayed(cfg, registry, list(hydra_cfg.overrides.task))
+            with op.live_until_done() as done:
+                summary = done(runner.run(cfg, registry, out_dir, operator=op, label=label, watch=op.watch,
+                                          samples=op.samples, told=op.told,
+                                          progress=console.print_progress if cfg.live else console.log_progress))
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     code = _finished(summary)
@@ -494,13 +496,16 @@ def _repertoire_task(cfg: Any, registry: Registry) -> None:
 
     from gaitlab import composition, console
     from gaitlab.repertoire.build import build
-    from gaitlab.runfolder import command_line, locked
+    from gaitlab.recording.maps import MAP_RECORD
+    from gaitlab.runfolder import command_line, locked, refusals_leave_no_config
 
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    hydra_cfg = HydraConfig.get()
+    out_dir = Path(hydra_cfg.runtime.output_dir)
     try:
-        run_plan = composition.plan(cfg, registry)
-        with locked(out_dir, command_line()), _map_stops(out_dir):
-            summary = build(run_plan, out_dir, say=console.say if cfg.live else None)
+        with locked(out_dir, command_line()), refusals_leave_no_config(out_dir, MAP_RECORD, hydra_cfg.output_subdir):
+            run_plan = composition.plan(cfg, registry)
+            with _map_stops(out_dir):
+                summary = build(run_plan, out_dir, say=console.say if cfg.live else None)
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     _say_map(summary)
@@ -511,6 +516,7 @@ def _map_stops(folder: Path) -> Iterator[None]:
     """A map build stopped by Ctrl-C, SIGTERM or SIGHUP: say where the finished batches are and
     exit 130, 143 or 129 (the batch in flight is evaluated again by the resume)."""
     from gaitlab.operator import SIGNAL_EXIT, SIGNAL_NAMES, signals_interrupt
+    from gaitlab.recording.maps import MAP_RECORD
 
     with signals_interrupt() as caught:
         try:
@@ -518,7 +524,7 @@ def _map_stops(folder: Path) -> Iterator[None]:
         except KeyboardInterrupt:
             sig = caught[0] if caught else signal.SIGINT
             print(f"gaitlab: map stopped by {SIGNAL_NAMES[sig]}; every finished batch is in "
-                  f"{folder / 'repertoire.mcap'}, and `gaitlab resume {folder}` goes on", file=sys.stderr)
+                  f"{folder / MAP_RECORD}, and `gaitlab resume {folder}` goes on", file=sys.stderr)
             sys.exit(SIGNAL_EXIT[sig])
 
 

@@ -379,6 +379,13 @@ class Optimiser(Plugin[ConfigT], abc.ABC):
         stops where the original would have."""
         return ""
 
+    def scored_with(self) -> str:
+        """The fitness plugin the values of this optimiser's own prior were scored with ('' when it
+        has none: the default). A prior in another fitness's values is in other units, so the run
+        refuses one that is not its own fitness (``optimiser=ite``: the fitness its map was built
+        with)."""
+        return ""
+
     def warm_start(self, observations: Sequence[Observation], same_robot: bool) -> None:
         """Start from earlier runs of the same gait (``prior=RUN``); called before the first ask.
 

@@ -13,12 +13,13 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import shutil
 import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from gaitlab.errors import ConfigError, RecordError
+from gaitlab.errors import ConfigError, GaitlabError, RecordError
 
 DEFAULT_RECORD = "trials.mcap"
 LOCK_NAME = ".gaitlab.lock"
@@ -97,6 +98,19 @@ def _same_file(fd: int, path: Path) -> bool:
         return os.fstat(fd).st_ino == os.stat(path).st_ino
     except FileNotFoundError:
         return False
+
+
+@contextlib.contextmanager
+def refusals_leave_no_config(folder: Path, record: str, config_subdir: str | None) -> Iterator[None]:
+    """A run refused before it recorded anything takes the config Hydra wrote for it along
+    (``.hydra/``), so the same command, mended, can use the same folder; the log stays. Entered
+    with the folder's lock held: the config is this process's own."""
+    try:
+        yield
+    except GaitlabError:
+        if config_subdir and not os.path.lexists(folder / record):
+            shutil.rmtree(folder / config_subdir, ignore_errors=True)
+        raise
 
 
 def command_line() -> str:

@@ -73,6 +73,7 @@ class Plugins:
         self.robot: Robot[Any] = _build(choices["robot"], lambda c: c.info.cls(c.config, run_plan.seed))
         self.names = {kind: choice.label for kind, choice in choices.items()}
         _check_joints(self.gait, self.robot, self.names)
+        _check_prior_fitness(self.optimiser, self.fitness, self.names)
         priors.warm_start(self.optimiser, run_plan.priors, self.names["optimiser"])
 
 
@@ -91,6 +92,14 @@ def _check_joints(gait: Gait[Any], robot: Robot[Any], names: dict[str, str]) -> 
     if extra:
         raise ConfigError(f"{names['gait']} drives {', '.join(extra)}, which {names['robot']} does not have "
                           f"(it drives {', '.join(driven)}); choose a gait for this robot")
+
+
+def _check_prior_fitness(optimiser: Optimiser[Any], fitness: Fitness[Any], names: dict[str, str]) -> None:
+    scored = optimiser.scored_with()
+    if scored and scored != fitness.name:
+        raise ConfigError(f"the prior of {names['optimiser']} was scored with fitness={scored}, but this run's fitness is "
+                          f"{fitness.name} ({fitness.unit}): its values are in other units; run with "
+                          f"fitness={scored}, or make the prior with fitness={fitness.name}")
 
 
 class Pace:

@@ -124,6 +124,7 @@ def test_a_real_robot_is_refused_in_one_line(outside):
     assert result.code == 2 and result.stderr.count("\n") == 1
     assert "robot 'serial'" in result.stderr and "is not a simulator" in result.stderr
     assert not (outside / "m" / "repertoire.mcap").exists()
+    assert not (outside / "m" / ".hydra").exists()  # so the mended command may use the same folder
 
 
 @pytest.mark.parametrize("settings, says", [
@@ -320,6 +321,24 @@ def test_a_map_of_the_same_gait_with_other_settings_is_one_line(tiny_map, outsid
                          "hydra.run.dir=r", cwd=outside)
     assert result.code == 2 and result.stderr.count("\n") == 1
     assert "gait.phase_offset=0.5, but this run has gait.phase_offset=0.25" in result.stderr
+
+
+def test_a_map_scored_with_another_fitness_is_one_line(tiny_map, outside):
+    # the map's values are encoder pulses; told metres, ite would learn that every gait fails
+    result = run_gaitlab(*ITE, "fitness=distance", f"optimiser.repertoire={tiny_map}", "budget=2",
+                         "hydra.run.dir=r", cwd=outside)
+    assert result.code == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "was scored with fitness=encoder, but this run's fitness is distance (mm)" in result.stderr
+    # refused before it recorded anything, the run leaves no config behind: mended, it uses the same folder
+    assert not (outside / "r" / ".hydra").exists() and (outside / "r" / "gaitlab.log").is_file()
+    mended = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=2", "hydra.run.dir=r", cwd=outside)
+    assert mended.code == 0, mended.stderr
+
+
+def test_a_map_scored_with_the_same_fitness_at_other_settings_adapts(tiny_map, outside):
+    result = run_gaitlab(*ITE, "fitness.alpha=0.2", f"optimiser.repertoire={tiny_map}", "budget=2",
+                         "hydra.run.dir=r", cwd=outside)
+    assert result.code == 0, result.stderr
 
 
 def test_ite_without_a_map_says_how_to_get_one():

@@ -21,8 +21,8 @@ the elite that works best *here*:
 - it recommends the tried elite the model expects most of (its trials pooled with its
   neighbours'), not the luckiest single trial.
 
-The run's gait must be the map's gait with the same parameters and settings (a one-line error
-otherwise), and its fitness should be the map's. docs/adaptation.md shows the commands.
+The run's gait must be the map's gait with the same parameters and settings, and its fitness the
+plugin the map was scored with (its settings may differ); a one-line error otherwise. docs/adaptation.md shows the commands.
 """
 
 from __future__ import annotations
@@ -68,6 +68,9 @@ class IteOptimiser(Optimiser[IteConfig]):
         self.tried: list[int] = []      # the elite of each tell
         self.residuals: list[float] = []
         self._asked: int | None = None
+
+    def scored_with(self) -> str:
+        return str(self.map.fitness_name)
 
     @classmethod
     def conformance_config(cls) -> IteConfig | None:
