@@ -18,6 +18,7 @@ from gaitlab.plugins.robots.mujoco.engine import headless_backend
 from gaitlab.plugins.robots.pymunk import PymunkRobot
 from gaitlab.plugins.robots.pymunk.reference import walk_table
 from gaitlab.registry import Registry
+from gaitlab.settings import ExploitConfig
 
 JOINTS = ("left.1", "left.2", "left.3", "right.1", "right.2", "right.3")
 PROTOCOL = Protocol()  # 200 steps x 0.025 s x 3 cycles = 15 s
@@ -194,6 +195,25 @@ def test_walking_is_not_flagged(settings):
     for trial, table in enumerate([walk_table(), walk_table(sweep=30.0, tibia=90.0), walk_table(lift=40.0)]):
         tel = r.run_trial(table, PROTOCOL, trial)
         assert check_trial(tel, r.motion()) is None, (settings, trial)
+
+
+FEET_UP = JointTable(np.tile([90.0, 150.0, 90.0], (200, 2)), JOINTS)  # the rest pose: both feet off the ground
+
+
+def test_a_robot_rolling_down_a_slope_with_its_feet_up_is_flagged():
+    """On passive wheels the robot rolls down a slope with nothing pushing it: the encoder counts
+    metres of real travel, which the fitness would reward (a gait that turns round on the slope
+    and rolls down it). Slower than the speed check's limit, and unlike any level-ground trial the
+    model learnt from, the roll rule catches it."""
+    r = robot(seed=11, noise=False, slope_deg=-3.0)
+    tel = r.run_trial(FEET_UP, PROTOCOL, 0)
+    assert tel.info["distance_m"] > 4.0  # measured 5.9 m down the slope
+    finding = check_trial(tel, r.motion())
+    assert finding is not None and finding.check == "wheel rolled on its own", finding
+    assert "rolled on its own" in finding.reason() and finding.excess_m > 2.0
+    assert check_trial(tel, r.motion(), ExploitConfig(roll_share=2.0)) is None  # the model alone scores it clean
+    level = robot(seed=11, noise=False).run_trial(FEET_UP, PROTOCOL, 0)
+    assert check_trial(level, r.motion()) is None  # on level ground the same table goes nowhere
 
 
 def test_a_kicking_gait_topples_the_robot_and_the_trial_ends_there():
