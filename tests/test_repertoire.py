@@ -429,20 +429,14 @@ def test_the_deepest_press_and_widest_stride_within_the_joint_limits_score_one()
     assert ((scores >= 0) & (scores <= 1)).all() and scores[:, 2].max() > 0.8
 
 
-def test_a_map_by_feet_places_its_elites_on_the_unit_cube_and_ite_adapts_from_it(outside):
-    result = run_gaitlab("repertoire", *TINY, *MAP, "repertoire.descriptors=feet", "repertoire.feet_cells=[4,4,4]",
-                         "hydra.run.dir=feet", cwd=outside)
-    assert result.code == 0, result.stderr
-    repertoire = load(outside / "feet")
-    assert repertoire.descriptor_names == ("duty", "stride", "press") and repertoire.grid == (4, 4, 4)
+def test_a_map_by_feet_places_its_elites_on_the_unit_cube(tiny_map):
+    # the module's map is by feet (the default); ite adapts from it and the report draws it in the tests above
+    repertoire = load(tiny_map)
+    assert repertoire.descriptor_names == ("duty", "stride", "press") and repertoire.grid == (8, 8, 8)
     assert ((repertoire.descriptors >= 0) & (repertoire.descriptors <= 1)).all() and len(repertoire) > 4
     assert len({tuple(c) for c in repertoire.cells}) == len(repertoire)
-    adapt = run_gaitlab(*ITE, f"optimiser.repertoire={outside / 'feet'}", "budget=3", "optimiser.stop_fraction=0",
-                        "hydra.run.dir=adapt-feet", cwd=outside)
-    assert adapt.code == 0, adapt.stderr
-    assert len(read_record(outside / "adapt-feet" / "trials.mcap").trials) == 3
-    report = run_gaitlab("report", str(outside / "feet"), cwd=outside)
-    assert report.code == 0, report.stderr
+    spread = repertoire.descriptors.max(axis=0) - repertoire.descriptors.min(axis=0)
+    assert (spread > 0.1).all()  # 200 random gaits differ in each of the three ways
 
 
 def test_a_map_by_wheels_places_its_elites_by_speed_and_turn(outside):
