@@ -171,9 +171,10 @@ class ExploitConfig:
                                     "measured operating point, higher flags less")
     max_speed_factor: float = setting(1.5, low=0.1, high=100.0, help="multiplier on the servos' fastest push speed")
     roll_share: float = setting(0.8, low=0.0, high=10.0,
-                                help="a wheel whose count is at least this share travel no push explains rolled "
-                                     "on its own (down a slope); above 1 never")
-    roll_min_m: float = setting(2.0, low=0.0, high=1000.0, help="and at least this far (m)")
+                                help="a wheel whose count is at least this share travel no push explains rolled on "
+                                     "its own (down a slope); above 1: never")
+    roll_min_m: float = setting(2.0, low=0.0, high=1000.0,
+                                help="the least unexplained travel (m) that counts as rolling on its own")
 
 
 @dataclass
