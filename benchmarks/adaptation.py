@@ -435,6 +435,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 seeds, short ceilings, 8 judge repeats")
     parser.add_argument("--only", choices=("ite", "bayes"), help="only the ite rows, or only the two bayes rows")
+    parser.add_argument("--seeds", type=int, help="seeds per world and method (default: 10, 2 with --quick)")
     parser.add_argument("--map-evaluations", type=int, help="the maps' evaluations (default: 20000, 2000 with --quick)")
     parser.add_argument("--map-worlds", type=int, help="the maps' worlds (default: 3, 2 with --quick)")
     parser.add_argument("--map", action="append", default=[], metavar="repertoire.KEY=VALUE",
@@ -454,7 +455,7 @@ def main() -> None:
 
     registry = Registry.load()
     sizes = Sizes.quick() if args.quick else Sizes()
-    sizes = dataclasses.replace(sizes, map_settings=tuple(args.map),
+    sizes = dataclasses.replace(sizes, map_settings=tuple(args.map), seeds=args.seeds or sizes.seeds,
                                 map_evaluations=args.map_evaluations or sizes.map_evaluations,
                                 map_worlds=args.map_worlds or sizes.map_worlds)
     methods = [m for m in METHODS if not args.only or m.startswith("ite") == (args.only == "ite")]
