@@ -162,8 +162,9 @@ class ExploitConfig:
     trained on simulator trials scores each wheel from them; a trial is suspect when a wheel's
     score passes ``threshold``, when a wheel turns faster than ``max_speed_factor`` times the
     fastest push the servos can make, or when at least ``roll_share`` of a wheel's count (and
-    ``roll_min_m``) is travel no push explains: a roll down a slope. docs/real-robot.md gives the false-alarm and detection
-    rates at the default, measured by benchmarks/exploits.py on seeds the model never saw."""
+    ``roll_min_m``) is travel no push explains: a roll down a slope. docs/real-robot.md gives
+    the false-alarm and detection rates at the default, measured by benchmarks/exploits.py on
+    seeds the model never saw."""
 
     enabled: bool = setting(True, help="check each trial's encoder trace for wheel spin")
     threshold: float = setting(0.5, low=0.0, high=1.0,
@@ -172,9 +173,10 @@ class ExploitConfig:
     max_speed_factor: float = setting(1.5, low=0.1, high=100.0, help="multiplier on the servos' fastest push speed")
     roll_share: float = setting(0.8, low=0.0, high=10.0,
                                 help="a wheel whose count is at least this share travel no push explains rolled on "
-                                     "its own (down a slope); above 1: never")
+                                     "its own (down a slope); higher flags less")
     roll_min_m: float = setting(2.0, low=0.0, high=1000.0,
-                                help="the least unexplained travel (m) that counts as rolling on its own")
+                                help="the least unexplained travel (m) that counts as rolling on its own (1000: "
+                                     "never)")
 
 
 @dataclass
