@@ -136,6 +136,29 @@ def test_the_log_alone_reproduces_the_run_with_its_rules_detector_and_retests(ou
     assert f"replay: answers {attempts} logged, 0 repeat, 0 nearest" in result.stdout
 
 
+def test_a_run_whose_trials_toppled_replays_exactly(outside):
+    """On robot=mujoco a topple ends a trial early, so its attempt holds fewer commands than the
+    others; the log still replays, each toppled trial answered from its own shorter attempt."""
+    run = run_gaitlab("robot=mujoco", "robot.ground=slope", "optimiser=random", "budget=12", "seed=5",
+                      "hydra.run.dir=orig", cwd=outside)
+    assert run.code == 0, run.stderr
+    log = outside / "orig" / "trials.mcap"
+    original = read_record(log)
+    assert {len(t.telemetry.command_deg) for t in original.trials} != {600}  # some trials were cut short
+    assert any(t.event.outcome.value == "toppled" for t in original.trials)
+    result = run_gaitlab("robot=replay", f"robot.log={log}", "hydra.run.dir=again", cwd=outside)
+    assert result.code == 0, result.stderr
+    again = read_record(outside / "again" / "trials.mcap")
+    assert "replay: answers 12 logged, 0 repeat, 0 nearest" in result.stdout
+
+    def decisions(record):
+        return [(t.event.policy, t.event.fitness, t.event.outcome, t.event.told, len(t.telemetry.command_deg))
+                for t in record.trials]
+
+    assert decisions(again) == decisions(original)
+    assert again.recommendation == original.recommendation
+
+
 def test_nothing_in_a_log_is_executed(outside, logged):
     """A log carrying what looks like code (Hydra targets, pickles, Python) is just strings: in the
     trials' info it is replayed as data; as the log's config it is refused in one line."""

@@ -138,9 +138,10 @@ class ReplayRobot(Robot[ReplayConfig]):
     def _answer(self, commanded: np.ndarray, logged: int | None) -> tuple[RecordedEvent, str, float]:
         """(logged attempt to answer with, how it was chosen, RMS distance in degrees)."""
         # The log holds angles rounded to 1e-3 degrees; round the same way before comparing.
-        diff = self.commands - np.round(commanded, 3)[None]
-        worst = np.abs(diff).max(axis=(1, 2))
-        rms = np.sqrt((diff ** 2).mean(axis=(1, 2)))
+        # An attempt cut short (a topple ends the trial) is compared over the commands it played.
+        diff = _rows(self.commands, len(commanded)) - np.round(commanded, 3)[None]
+        worst = np.nanmax(np.abs(diff), axis=(1, 2))
+        rms = np.sqrt(np.nanmean(diff ** 2, axis=(1, 2)))
         matches = np.flatnonzero(worst <= self.config.match_deg)
         if logged is not None:
             position = self.measured.index(logged)
@@ -156,6 +157,7 @@ class ReplayRobot(Robot[ReplayConfig]):
     def _telemetry(self, source: RecordedEvent, commanded: np.ndarray, protocol: Protocol,
                    answer: str, distance: float) -> Telemetry:
         logged, event = source.telemetry, source.event
+        commanded = commanded[:len(logged.command_deg)]   # what the logged attempt played before it ended
         command_t = logged.command_t if len(logged.command_t) == len(commanded) else \
             np.arange(len(commanded)) * protocol.step_period_s
         info = {"robot": "replay", "replay": {"answer": answer, "source": f"{event.kind.value} {event.number}",
@@ -200,12 +202,22 @@ class ReplayRobot(Robot[ReplayConfig]):
 
 
 def _stack_commands(measured: list[RecordedEvent], log: str) -> np.ndarray:
-    """Every measured logged attempt's commands as one (attempts, rows, joints) array."""
-    shapes = {t.telemetry.command_deg.shape for t in measured}
-    if len(shapes) != 1 or 0 in next(iter(shapes)):
-        raise RobotError(f"robot.log={log} holds attempts with commands of shapes {sorted(shapes)}; "
-                         f"replay needs one protocol throughout the log")
-    return np.stack([t.telemetry.command_deg for t in measured])
+    """Every measured logged attempt's commands as one (attempts, rows, joints) array. An attempt
+    that ended early (a topple) played fewer rows: the rows it never played are NaN."""
+    widths = {t.telemetry.command_deg.shape[1] for t in measured}
+    if len(widths) != 1 or 0 in widths:
+        raise RobotError(f"robot.log={log} holds attempts commanding {sorted(widths)} joints; replay needs the "
+                         f"same joints throughout the log")
+    rows = max(len(t.telemetry.command_deg) for t in measured)
+    return np.stack([_rows(np.asarray(t.telemetry.command_deg, dtype=float)[None], rows)[0] for t in measured])
+
+
+def _rows(commands: np.ndarray, rows: int) -> np.ndarray:
+    """(attempts, rows, joints) commands cut or NaN-padded to ``rows`` rows."""
+    out = np.full((commands.shape[0], rows, commands.shape[2]), np.nan)
+    kept = min(rows, commands.shape[1])
+    out[:, :kept] = commands[:, :kept]
+    return out
 
 
 def _sha256(path: Path) -> str:
