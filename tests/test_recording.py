@@ -146,6 +146,24 @@ def test_per_sample_topics_play_the_encoders_and_the_pose_at_their_own_times(tmp
     assert not {c.topic for c in channels} & {"/encoder/sample", "/tf", "/scene"}
 
 
+def test_a_long_trial_with_per_sample_topics_is_one_chunk_and_reads_back_whole(tmp_path):
+    """A 15 s trial at 25 ms steps writes far more than the MCAP writer's default chunk of 1 MiB
+    in per-sample topics; the chunk still ends only with the event, so its telemetry reads back."""
+    rng = np.random.default_rng(3)
+    t = np.arange(3000) * 0.005
+    counts = np.cumsum(rng.integers(0, 5, size=(3000, 2)), axis=0)
+    pose = Signal(t, np.stack([t * 0.1, np.zeros_like(t), np.sin(t)], axis=1), ("x_m", "y_m", "pitch_deg"), "m,m,deg")
+    long = Telemetry(t, counts, t, 90 + 30 * rng.standard_normal((3000, 6)), JOINTS, {"pose": pose})
+    path = tmp_path / "trials.mcap"
+    with Recorder(path, METADATA) as recorder:
+        recorder.write(event(1, long), long)
+        recorder.write(event(2, long), long)
+    assert len(chunk_offsets(path)) == 2  # one per event (the default would split each into several)
+    for trial in read_record(path).trials:
+        assert trial.telemetry.encoder_counts.tolist() == counts.tolist()
+        assert trial.telemetry.command_deg.shape == (3000, 6)
+
+
 def test_round_trip_restores_events_and_telemetry(tmp_path):
     path = tmp_path / "trials.mcap"
     tels = write(path, 2)

@@ -41,6 +41,10 @@ PROFILE = "gaitlab"
 FORMAT = "2"
 FSYNC_INTERVAL_S = 1.0
 CHANNELS_METADATA = "gaitlab.channels"
+#: no size ends a chunk, only write()'s flush: a long trial's per-sample topics (a 15 s trial on
+#: robot=mujoco writes megabytes of them) would otherwise split its chunk, and the reader, which
+#: takes an event's telemetry from the event's own chunk, would find none
+CHUNK_SIZE = 1 << 62
 CONFIG_COPY = "config.copy"
 
 
@@ -60,7 +64,7 @@ class Recorder:
         return recorder
 
     def _start(self, metadata: dict[str, dict[str, str]]) -> None:
-        self._writer = Writer(self._stream, compression=CompressionType.LZ4)
+        self._writer = Writer(self._stream, chunk_size=CHUNK_SIZE, compression=CompressionType.LZ4)
         self._guard(lambda: self._writer.start(profile=PROFILE, library="gaitlab"))
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
