@@ -287,7 +287,6 @@ def _walk_telemetry(run: Loaded, out: Path) -> tuple[Telemetry | None, str, Any]
 
 def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Path:
     plt = pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
 
     pose = telemetry.signals["pose"]
     column = {name: i for i, name in enumerate(pose.columns)}
@@ -299,9 +298,10 @@ def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Pa
     y = y - float(np.min(y - half * np.sin(pitch))) + motion.wheel_radius_m  # wheel on the ground at 0
     leg = [telemetry.joints.index(j) for j in motion.legs[0]]
     fig, ax = plt.subplots(figsize=(7, 3))
-    body_line, = ax.plot([], [], "-", lw=4, color="tab:blue", label="chassis")
-    leg_line, = ax.plot([], [], "-o", lw=2, ms=3, color="tab:orange", label=motion.legs[0][0].split(".")[0] + " leg")
-    wheel = plt.Circle((0, 0), motion.wheel_radius_m, fill=False, color="tab:blue")
+    body_line, = ax.plot([], [], "-", lw=4, color="tab:blue", label="chassis", animated=True)
+    leg_line, = ax.plot([], [], "-o", lw=2, ms=3, color="tab:orange", label=motion.legs[0][0].split(".")[0] + " leg",
+                        animated=True)
+    wheel = plt.Circle((0, 0), motion.wheel_radius_m, fill=False, color="tab:blue", animated=True)
     ax.add_patch(wheel)
     ax.axhline(0, color="grey", lw=1)
     span = max(0.5, float(x.max() - x.min()) + 0.5)
@@ -319,9 +319,29 @@ def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Pa
 
     # at most GIF_FRAMES, each sample at most once: a short trial's picture is not drawn over and over
     frames = np.unique(np.linspace(0, len(t) - 1, min(GIF_FRAMES, len(t))).astype(int))
-    FuncAnimation(fig, draw, frames=frames, blit=True).save(path, writer=PillowWriter(fps=15))
+    _save_gif(fig, [lambda i=i: draw(i) for i in frames], path)
     plt.close(fig)
     return path
+
+
+def _save_gif(fig: Any, frames: list[Any], path: Path, fps: int = 15) -> None:
+    """A GIF of ``frames`` (each a call that moves the figure's animated artists and returns them).
+
+    The axes, ticks and labels are drawn once and each frame draws only the moving artists over a
+    copy of them (blitting): a whole figure drawn 60 times took most of ``gaitlab report``'s time.
+    """
+    from PIL import Image
+
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for frame in frames:
+        canvas.restore_region(background)
+        for artist in frame():
+            artist.axes.draw_artist(artist)
+        images.append(Image.frombuffer("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB"))
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
 def _sketch(x: float, y: float, pitch: float, angles: np.ndarray, motion: Motion) -> tuple[Any, ...]:

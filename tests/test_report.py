@@ -28,6 +28,12 @@ def test_run_report_has_the_fitness_joint_and_walking_figures(outside):
             assert image.format == "PNG" and image.size[0] >= 600
     with Image.open(report / "walk.gif") as gif:
         assert gif.format == "GIF" and gif.n_frames > 10
+        first = np.asarray(gif.convert("RGB"), dtype=int)
+        gif.seek(gif.n_frames // 2)
+        middle = np.asarray(gif.convert("RGB"), dtype=int)
+    # the robot moves over the axes drawn once: the frames differ, and only where the robot is
+    moved = np.any(first != middle, axis=-1)
+    assert 0 < moved.mean() < 0.2
     markdown = (report / "report.md").read_text()
     assert "| optimiser | hillclimb |" in markdown and "| trials | 6 of 6 |" in markdown
     assert all(f"]({name})" in markdown for name in ("fitness.png", "joints.png", "walk.gif"))
