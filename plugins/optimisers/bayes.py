@@ -45,6 +45,7 @@ from gaitlab.hookspecs import hookimpl
 from gaitlab.settings import setting
 
 from . import _gp, _transfer
+from ._sobol import scrambled_sobol
 
 #: what an ask maximises EI over: the GP, or the GP over another robot's scaled prior mean
 Model = _gp.Posterior | _transfer.PriorMeanPosterior
@@ -84,7 +85,7 @@ class BayesOptimiser(Optimiser[BayesConfig]):
         self._posterior: Model | None = None
         self._fitted_at = 0
         self._cache: tuple[int, np.ndarray] | None = None
-        self._design = _sobol(space.dimension, self.config.initial, self.rng)
+        self._design = scrambled_sobol(space.dimension, self.config.initial, self.rng)
         self._known: list[tuple[np.ndarray, float]] = []   # same-robot observations of earlier runs
         self.source: _transfer.Source | None = None        # another robot's runs: the prior mean
 
@@ -253,7 +254,7 @@ def _candidates(post: Model, rng: np.random.Generator, config: BayesConfig, n: i
       maximiser starting inside the cube arrives slowly.
     """
     count = int(np.clip(2 ** 18 // max(n, 1), 128, config.candidates))
-    glob = _sobol(d, count, rng)
+    glob = scrambled_sobol(d, count, rng)
     mean = post.mean_at_data()
     elite = post.x[np.argsort(-mean)[:max(1, min(config.elite, len(mean)))]]
     parts = [glob]
@@ -327,16 +328,6 @@ def log_ei_grad(mean: np.ndarray, var: np.ndarray, best: float) -> tuple[np.ndar
     d_mean = np.exp(log_ndtr(z) - lh) / sd                       # Phi / (sd h)
     d_sd = np.exp(-0.5 * z * z - 0.5 * np.log(2 * np.pi) - lh) / sd   # phi / (sd h)
     return np.log(sd) + lh, d_mean, d_sd / (2.0 * sd)
-
-
-def _sobol(d: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """``count`` points of a scrambled Sobol sequence seeded from ``rng``."""
-    from scipy.stats import qmc
-
-    if count <= 0:
-        return np.empty((0, d))
-    sampler = qmc.Sobol(d, scramble=True, seed=rng)
-    return sampler.random_base2(int(np.ceil(np.log2(count))))[:count]
 
 
 @hookimpl

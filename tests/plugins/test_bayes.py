@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from scipy.stats import norm
 
 from gaitlab.contracts import SearchSpace
 from gaitlab.plugins.optimisers import _gp
+from gaitlab.plugins.optimisers._sobol import scrambled_sobol
 from gaitlab.plugins.optimisers.bayes import BayesConfig, BayesOptimiser, log_ei, log_ei_grad
 
 
@@ -54,6 +57,35 @@ def test_the_initial_design_is_a_quasi_random_sobol_set():
     design = np.array(design)
     # a scrambled Sobol set of 8 points has exactly one point in each half of every axis, 4 + 4
     assert all(np.sum(design[:, j] < 0.5) == 4 for j in range(3))
+
+
+@pytest.mark.parametrize("d", [1, 2, 5, 24, 61])
+def test_the_design_is_scipys_scrambled_sobol_set_bit_for_bit(d):
+    """gaitlab's own Sobol' points are SciPy's, and leave the caller's generator as SciPy does: a
+    record made with SciPy's points asks the same first policies on resume and replay."""
+    from scipy.stats import qmc
+
+    for seed in (0, 3, 2024):
+        for count in (1, 2, 3, 10, 16, 100):
+            mine, theirs = np.random.default_rng(seed), np.random.default_rng(seed)
+            points = scrambled_sobol(d, count, mine)
+            expected = qmc.Sobol(d, scramble=True, seed=theirs).random_base2(int(np.ceil(np.log2(count))))[:count]
+            assert points.shape == (count, d) and np.array_equal(points, expected), (d, count, seed)
+            assert mine.random() == theirs.random() and mine.spawn(1)[0].random() == theirs.spawn(1)[0].random()
+    assert scrambled_sobol(d, 0, np.random.default_rng(0)).shape == (0, d)
+
+
+def test_a_bayes_run_starts_without_importing_scipys_stats_package():
+    """``scipy.stats`` takes over a second to import, a third of a short run's start-up."""
+    code = ("import sys\nfrom gaitlab.contracts import SearchSpace\n"
+            "from gaitlab.plugins.optimisers.bayes import BayesOptimiser\n"
+            "opt = BayesOptimiser(SearchSpace(('a', 'b', 'c'), (None, None, None)), seed=1)\n"
+            "for _ in range(12):  # the design's 10, then two fitted asks\n"
+            "    x = opt.ask(); opt.tell(x, float(x.sum()))\n"
+            "assert opt.hyper is not None\n"
+            "print(sorted(m for m in sys.modules if m.startswith('scipy.stats')))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.strip() == "[]", out.stdout
 
 
 # ----------------------------------------------------------------------------- noise awareness
