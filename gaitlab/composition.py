@@ -20,7 +20,7 @@ import os
 import re
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -175,8 +175,8 @@ def _compose(overrides: list[str], registry: Registry) -> Any:
     Hydra adds silently, so those are always checked.
     """
     parsed = _parse(overrides)
-    loader = GlobalHydra.instance().config_loader()
-    groups = [o for o in parsed if o.package is not None or loader.get_group_options(o.key_or_group)]
+    is_group = _group_names()
+    groups = [o for o in parsed if o.package is not None or is_group(o.key_or_group)]
     keys = [o for o in parsed if o not in groups]
     try:
         cfg = _compose_or_explain(overrides, registry)
@@ -185,6 +185,22 @@ def _compose(overrides: list[str], registry: Registry) -> Any:
         raise
     _check_keys(groups, [o for o in keys if o.is_add() or o.is_force_add()], registry)
     return cfg
+
+
+def _group_names() -> Callable[[str], bool]:
+    """Whether a key names a config group (``gait``, ``hydra/launcher``): the groups of each parent
+    folder are listed once. (Asking a key for its options scans every config source, 30-80 ms a
+    key: a third of a second of every command's start-up went to telling settings from groups.)"""
+    loader = GlobalHydra.instance().config_loader()
+    listed: dict[str, set[str]] = {}
+
+    def is_group(key: str) -> bool:
+        parent, _, name = key.rpartition("/")
+        if parent not in listed:
+            listed[parent] = set(loader.list_groups(parent))
+        return name in listed[parent]
+
+    return is_group
 
 
 def _check_keys(groups: list[Override], keys: list[Override], registry: Registry) -> None:
