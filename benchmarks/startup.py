@@ -8,7 +8,10 @@ other work the wall time grows with the load, the CPU time much less). The comma
 - ``gaitlab plugins``: loads every installed plugin and lists them;
 - ``gaitlab gait=intrp4``: a typo in a plugin name, refused with one line and exit code 2;
 - ``gaitlab gait.steps=0``: a value out of range, refused after the config is composed;
-- ``gaitlab --cfg job``: Hydra composes and prints the config.
+- ``gaitlab --cfg job``: Hydra composes and prints the config;
+- ``gaitlab budget=2 ...``: a run of two short trials (0.5 s of gait each) on the simulator with
+  the default optimiser (``bayes``), recorded to a new folder each time: everything a run does
+  but its trials.
 
 Compare two checkouts by giving each one's virtual environment; their runs are interleaved,
 so a busy machine slows both alike:
@@ -33,6 +36,8 @@ COMMANDS = [
     ("gait=intrp4",),
     ("gait.steps=0",),
     ("--cfg", "job"),
+    ("budget=2", "protocol.cycles=1", "protocol.steps=20", "protocol.rest_s=0", "live=false",
+     "hydra.run.dir=runs/${now:%H-%M-%S-%f}"),
 ]
 
 
