@@ -1,7 +1,8 @@
 """Scrambled Sobol' points: the ``bayes`` optimiser's initial design.
 
 The points are those of SciPy's ``qmc.Sobol(d, scramble=True, seed=rng).random_base2(m)``, bit for
-bit, and the caller's generator is left as SciPy leaves it (the tests compare both). gaitlab makes
+bit, and the caller's generator is left as SciPy leaves it (the tests compare both; SciPy 1.11 and
+later: 1.10 scrambled from the caller's generator itself, not from a child of it). gaitlab makes
 them itself for two reasons: importing ``scipy.stats`` takes over a second, a third of a short
 run's start-up, for a few hundred integer operations; and a run's first policies then stay the
 same whatever SciPy release is installed (a record is resumed and replayed by asking the optimiser
@@ -34,7 +35,7 @@ def scrambled_sobol(d: int, count: int, rng: np.random.Generator) -> np.ndarray:
     if d > MAX_DIMENSION:
         raise ValueError(f"a Sobol' design has at most {MAX_DIMENSION} dimensions, not {d}")
     n = 1 << int(np.ceil(np.log2(count)))
-    child = rng.spawn(1)[0]  # the design's own stream; the caller's is not drawn from
+    child = rng.spawn(1)[0]  # the design's own stream (NumPy 1.25's spawn); the caller's is not drawn from
     directions, shift = _scrambled(_directions(d), child)
     # point k+1 is point k with the direction number of k's lowest zero bit XORed in (Gray code order)
     k = np.arange(n - 1)
