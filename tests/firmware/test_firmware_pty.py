@@ -34,13 +34,25 @@ def test_fresh_board_answers_the_shared_vectors(port, row):
     assert exchange(port, request, len(reply)) == reply
 
 
+def read_for(port: serial.Serial, seconds: float) -> bytes:
+    got, deadline = b"", time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        got += port.read(max(1, port.in_waiting))
+    return got
+
+
 def test_random_garbage_is_answered_and_the_board_still_works(port):
     garbage = os.urandom(2000).replace(b";", b"") + b";"
     port.write(garbage)
-    time.sleep(0.2)
-    port.write(b";")  # its own ; may have been dropped with the bytes past the receive buffer: end it, as resync does
-    time.sleep(0.1)
-    port.reset_input_buffer()
+    # The board takes the garbage at the link's 115200 baud (0.17 s, longer on a busy machine) and
+    # drops what overflows its buffer, perhaps the final ; too: end the message again, as the host's
+    # resync does, until a hello gets its answer. (A fixed wait of 0.3 s failed on a loaded machine.)
+    answered, deadline = b"", time.monotonic() + 10.0
+    while not answered.endswith(HELLO_RETURN):
+        assert time.monotonic() < deadline, f"no answer to hello after garbage: {answered[-200:]!r}"
+        port.write(b";1;")
+        answered += read_for(port, 0.3)
+    assert b"0,-1," in answered      # the garbage was answered with an error
     assert exchange(port, b"", 0) == b""
     assert exchange(port, b"11;", 30).startswith(b"12,gaitlab-fw,3,")
 
