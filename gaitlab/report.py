@@ -39,6 +39,7 @@ import math
 import shutil
 import sys
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -319,13 +320,14 @@ def _animate(telemetry: Telemetry, motion: Motion, path: Path, title: str) -> Pa
 
     # at most GIF_FRAMES, each sample at most once: a short trial's picture is not drawn over and over
     frames = np.unique(np.linspace(0, len(t) - 1, min(GIF_FRAMES, len(t))).astype(int))
-    _save_gif(fig, [lambda i=i: draw(i) for i in frames], path)
+    _save_gif(fig, draw, frames, path)
     plt.close(fig)
     return path
 
 
-def _save_gif(fig: Any, frames: list[Any], path: Path, fps: int = 15) -> None:
-    """A GIF of ``frames`` (each a call that moves the figure's animated artists and returns them).
+def _save_gif(fig: Any, draw: Callable[[int], tuple[Any, ...]], frames: np.ndarray, path: Path, fps: int = 15) -> None:
+    """A GIF of ``draw(i)`` for each i of ``frames`` (it moves the figure's animated artists and
+    returns them).
 
     The axes, ticks and labels are drawn once and each frame draws only the moving artists over a
     copy of them (blitting): a whole figure drawn 60 times took most of ``gaitlab report``'s time.
@@ -338,7 +340,7 @@ def _save_gif(fig: Any, frames: list[Any], path: Path, fps: int = 15) -> None:
     images = []
     for frame in frames:
         canvas.restore_region(background)
-        for artist in frame():
+        for artist in draw(int(frame)):
             artist.axes.draw_artist(artist)
         images.append(Image.frombuffer("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB"))
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
