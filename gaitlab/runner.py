@@ -299,7 +299,9 @@ class Run:
             label += f" attempt {attempt}"
         waited = 0.0
         if attempt == 1 or self.settings.console.confirm_retries:
-            upcoming = Upcoming(label, self._best_told(None), self.eta_s(), retry_after, self.robot.button)
+            best = self._best_told(None)   # nan until a trial is told: the prompt says "best -"
+            upcoming = Upcoming(label, best if math.isfinite(best) else None, self.eta_s(), retry_after,
+                                self.robot.button)
             waited = self._timed(lambda: self.operator.ready(upcoming))
         if self.operator.stop is not None:
             raise _Stop(self.operator.stop)

@@ -5,6 +5,7 @@ resume). The operator marks a trial invalid, pauses and resumes, adds a note, qu
 
 from __future__ import annotations
 
+import re
 import time
 
 from gaitlab.recording import read_record
@@ -17,11 +18,11 @@ def test_scripted_operator_marks_pauses_quits_and_resume_finishes(sim, tmp_path,
     run = tmp_path / "run"
     op = scripted(["robot=serial", f"robot.port={sim.link}", "budget=4", *QUICK, f"hydra.run.dir={run}"],
                   tmp_path, use_pty=True)
-    assert "trial 1/4" in op.expect("[ready]")
+    assert "trial 1/4, best -," in op.expect("[ready]")   # nothing told yet: no best, not "nan"
     op.send("")                                   # trial 1: ready
     op.expect("[review] trial 1 attempt 1")
     op.send("")                                   # it stands
-    op.expect("[ready]")
+    assert re.search(r"trial 2/4, best -?\d", op.expect("[ready]"))
     op.send("")
     op.expect("[review] trial 2 attempt 1")
     op.send("i toppled")                          # trial 2 toppled: retried once (outcomes.invalid)

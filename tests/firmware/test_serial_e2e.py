@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import re
 import sys
 import threading
 import time
@@ -68,8 +69,10 @@ def test_firmware_killed_mid_run_loses_nothing(sim, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     topics = read_record(record)
     assert [t["number"] for t in topics["/trial"]] == [1, 2, 3]
-    # The board died while the robot moved: a link_fault attempt, recorded, then trial 0 again.
+    # The board died while the robot moved: a link_fault attempt, recorded, then trial 1 again.
     failed = topics["/attempt"]
     assert [(a["number"], a["outcome"]) for a in failed] == [(1, "link_fault")]
     assert "failed while the robot was moving" in failed[0]["reason"] and "(reconnect after" in failed[0]["reason"]
+    # the reason names no trial of its own: the robot's 0-based index read as "trial 0" beside trial 1
+    assert not re.search(r"\btrial \d", failed[0]["reason"]), failed[0]["reason"]
     assert topics["/trial"][0]["attempt"] == 2

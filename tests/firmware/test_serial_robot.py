@@ -182,10 +182,14 @@ def test_permission_denied_says_how_to_fix_it():
 
 
 class FakeBoard:
-    """A pty whose 'board' answers identify with ``answer`` (None: never answers)."""
+    """A pty whose 'board' answers identify with ``answer`` (None: never answers; HANG_UP: the
+    board dies on it, its end of the pty closed)."""
+
+    HANG_UP = b"hang up"
 
     def __init__(self, answer: bytes | None):
         self.answer = answer
+        self.hung_up = False
         self.master, self.slave = os.openpty()
         self.path = os.ttyname(self.slave)
         self.stop = threading.Event()
@@ -198,6 +202,10 @@ class FakeBoard:
             if not select.select([self.master], [], [], 0.02)[0]:
                 continue
             buffer += os.read(self.master, 256)
+            if b"11;" in buffer and self.answer == self.HANG_UP:
+                os.close(self.master)
+                self.hung_up = True
+                return
             if b"11;" in buffer and self.answer is not None:
                 os.write(self.master, self.answer)
                 buffer = b""
@@ -205,7 +213,8 @@ class FakeBoard:
     def close(self) -> None:
         self.stop.set()
         self.thread.join()  # before closing, so its fd number cannot be reused under it
-        os.close(self.master)
+        if not self.hung_up:
+            os.close(self.master)
         os.close(self.slave)
 
 
@@ -222,6 +231,27 @@ def test_wrong_or_no_firmware_is_refused_clearly(answer, match):
             SerialRobot(SerialConfig(port=board.path, connect_timeout_s=0.5)).connect()
     finally:
         board.close()
+
+
+def test_a_board_that_dies_while_connecting_is_one_line_with_a_fix():
+    board = FakeBoard(FakeBoard.HANG_UP)
+    try:
+        with pytest.raises(RobotError, match=r"lost the link to .*, while connecting; check that the board is powered"):
+            SerialRobot(SerialConfig(port=board.path, connect_timeout_s=0.5, reconnect_attempts=0)).connect()
+    finally:
+        board.close()
+
+
+def test_a_second_process_is_refused_the_port_a_robot_holds_and_takes_none_of_its_replies(sim, outside):
+    with robot_on(sim) as robot:
+        intruder = run_gaitlab("robot=serial", f"robot.port={sim.link}", "budget=1", "operator=off",
+                               "hydra.run.dir=intruder", cwd=outside)
+        assert intruder.code == 2, intruder.stdout + intruder.stderr
+        line = intruder.stderr.strip().splitlines()[-1]
+        assert f"serial port {sim.link} is in use by process {os.getpid()}" in line and "then run again" in line
+        assert "Traceback" not in intruder.stderr
+        tel = robot.run_trial(walking_table(20), FAST, 0)   # the holder's link is untouched
+    assert tel.faults == [] and min(tel.final_counts) > 20
 
 
 def test_gaitlab_check_runs_the_serial_robot_s_checks_over_the_pty(sim, outside):

@@ -4,6 +4,7 @@ reading the board's messages, with link faults raised as :class:`LinkFault`."""
 from __future__ import annotations
 
 import errno
+import os
 import termios
 import time
 from collections import deque
@@ -41,6 +42,11 @@ class Port(Protocol):
 
 class LinkFault(RobotError):
     """The link failed mid-conversation (lost, silent or garbled); the robot reconnects and retries."""
+
+
+class PortUnavailable(LinkFault):
+    """The port would not open (absent, busy, held by another process): the message says what to
+    do. A reconnect retries it, as a USB port re-enumerating after a reset is absent for a moment."""
 
 
 class BoardRefused(RobotError):
@@ -172,7 +178,10 @@ def open_port(port: str, baud: int) -> Port:
         raise RobotError("robot.port is empty; set robot.port=/dev/ttyUSB0 (USB), /dev/rfcomm0 (Bluetooth) "
                          f"or a pyserial URL; {_available_ports()}")
     try:
-        handle = serial.serial_for_url(port, baudrate=baud, timeout=0.01, write_timeout=2.0, do_not_open=True)
+        # exclusive: an advisory lock on the port (POSIX), so a second gaitlab process cannot open
+        # the board a run is driving and take its replies
+        handle = serial.serial_for_url(port, baudrate=baud, timeout=0.01, write_timeout=2.0, do_not_open=True,
+                                       exclusive=True if os.name == "posix" else None)
         # Keep DTR and RTS low: on ESP32 dev boards they are wired to reset and boot mode.
         handle.dtr = False
         handle.rts = False
@@ -189,15 +198,35 @@ def open_port(port: str, baud: int) -> Port:
 def port_error(port: str, exc: Exception) -> RobotError:
     code = getattr(exc, "errno", None)
     if code == errno.ENOENT:
-        return LinkFault(f"serial port {port} does not exist; {_available_ports()} "
-                         f"(set robot.port=...; for Bluetooth pair the board first, see firmware/README.md)")
+        return PortUnavailable(f"serial port {port} does not exist; {_available_ports()} "
+                               f"(set robot.port=...; for Bluetooth pair the board first, see firmware/README.md)")
     if code in (errno.EACCES, errno.EPERM):
         return RobotError(f"permission denied opening {port}; add yourself to the port's group "
                           f"(sudo usermod -aG dialout $USER, then log in again) or check its owner with ls -l {port}")
-    if code == errno.EBUSY:
-        return LinkFault(f"serial port {port} is busy; close the other program using it (serial monitor, "
-                         f"another gaitlab run)")
-    return LinkFault(f"cannot open serial port {port}: {exc}")
+    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK):   # EAGAIN: another process holds its lock
+        return PortUnavailable(f"serial port {port} is in use by {_holders(port)}; stop it or wait for it to end "
+                               f"(one process drives a robot at a time), then run again")
+    return PortUnavailable(f"cannot open serial port {port}: {exc}; set robot.port to the board's port "
+                           f"({_available_ports()}) or a pyserial URL")
+
+
+def _holders(port: str) -> str:
+    """The other processes that have ``port`` open (Linux's /proc), for the message; else a guess."""
+    try:
+        device = os.path.realpath(port)
+        found = []
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            if int(pid) == os.getpid():
+                continue
+            try:
+                if any(os.path.realpath(f"/proc/{pid}/fd/{fd}") == device for fd in os.listdir(f"/proc/{pid}/fd")):
+                    command = open(f"/proc/{pid}/cmdline", "rb").read().replace(b"\0", b" ").decode(errors="replace")
+                    found.append(f"process {pid} ({command.strip()[:80]})")
+            except OSError:
+                continue   # gone, or not ours to look at
+    except OSError:
+        found = []
+    return ", ".join(found) if found else "another program (another gaitlab run, play or calibrate, a serial monitor)"
 
 
 def _available_ports() -> str:

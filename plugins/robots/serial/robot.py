@@ -16,7 +16,7 @@ from gaitlab.contracts import JointTable, Motion, Protocol, Robot, Signal, Telem
 from gaitlab.errors import ConfigError, GaitlabError, LinkFaultError, RobotError
 from gaitlab.plugins.robots.serial import limits as saved_limits
 from gaitlab.plugins.robots.serial.calibration import Calibration
-from gaitlab.plugins.robots.serial.link import BoardRefused, Link, LinkFault, garbled, identify
+from gaitlab.plugins.robots.serial.link import BoardRefused, Link, LinkFault, PortUnavailable, garbled, identify
 from gaitlab.plugins.robots.serial.protocol import (MAX_TABLE_CELLS, MAX_TABLE_STEPS, SERVO_COUNT, Cmd, Err, encode,
                                                     table_chunks, table_crc)
 from gaitlab.settings import setting
@@ -127,7 +127,14 @@ class SerialRobot(Robot[SerialConfig]):
 
     def connect(self) -> None:
         self._check_config()
-        self._open()
+        try:
+            self._open()
+        except PortUnavailable:
+            raise   # its message already says what to do
+        except LinkFault as lost:
+            raise RobotError(f"{lost}, while connecting; check that the board is powered and runs gaitlab's "
+                             f"firmware (firmware/README.md) and that its cable or Bluetooth link holds, then run "
+                             f"again") from None
         super().connect()
 
     def close(self) -> None:
@@ -372,7 +379,7 @@ class SerialRobot(Robot[SerialConfig]):
             telemetry.faults = faults
             self._judge_skipped(telemetry, protocol)
             return telemetry
-        raise LinkFaultError(f"trial {trial_index} failed {len(faults)} times on link faults before the robot moved "
+        raise LinkFaultError(f"the attempt failed {len(faults)} times on link faults before the robot moved "
                              f"(last: {faults[-1]['fault']}); check the link to {self.config.port} or raise "
                              f"robot.trial_attempts")
 
@@ -384,7 +391,7 @@ class SerialRobot(Robot[SerialConfig]):
             faults[-1]["recovery"] = f"failed: {lost}"
         listed = "; ".join(f"attempt {f['attempt']}: {f['fault']}" + (f" ({f['recovery']})" if "recovery" in f else "")
                            for f in faults)
-        return LinkFaultError(f"trial {trial_index}: the link to {self.config.port} failed while the robot was "
+        return LinkFaultError(f"the link to {self.config.port} failed while the robot was "
                               f"moving, so it may be anywhere; reset it before the gait runs again (faults: {listed})")
 
     def _info(self, trial_index: int, attempt: int) -> dict[str, Any]:
