@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -105,6 +106,17 @@ def test_each_elite_is_the_best_evaluation_of_its_cell(tiny_map):
     assert repertoire.gait == "interp3" and repertoire.robot == "pymunk"
 
 
+@pytest.mark.parametrize("kept_bytes", [600, 3000])   # inside its metadata: no settings, no batch yet
+def test_a_map_cut_before_its_first_batch_is_one_line(tiny_map, outside, kept_bytes):
+    cut = outside / f"cut{kept_bytes}"
+    cut.mkdir()
+    (cut / "repertoire.mcap").write_bytes((tiny_map / "repertoire.mcap").read_bytes()[:kept_bytes])
+    for args in ([*ITE, f"optimiser.repertoire={cut}", "budget=2", "hydra.run.dir=adapt"], ["report", str(cut)]):
+        result = run_gaitlab(*args, cwd=outside)
+        assert result.code == 2 and "Traceback" not in result.stderr, result.stderr
+        assert "holds no elite yet" in result.stderr and f"gaitlab resume {cut}" in result.stderr
+
+
 def test_report_draws_the_map_as_a_heat_map(tiny_map):
     result = run_gaitlab("report", str(tiny_map), cwd=tiny_map)
     assert result.code == 0, result.stderr
@@ -150,6 +162,17 @@ def test_a_killed_build_resumes_into_the_uninterrupted_map(outside, tmp_path):
     proc.wait(timeout=30)
     record = read_map(outside / "killed" / "repertoire.mcap")
     assert not record.finished and 3 <= len(record.batches) < 10
+
+    # the cut map is a map already: read back from its batches, reported and adapted from
+    cut = load(outside / "killed")
+    told = np.concatenate([b.fitness for b in record.batches])
+    assert not cut.finished and cut.evaluations == 10 * len(record.batches)
+    assert np.isin(cut.fitness, told).all() and cut.fitness.max() == told.max()
+    report = run_gaitlab("report", "killed", cwd=outside)
+    assert report.code == 0 and (outside / "killed" / "report" / "map.png").exists(), report.stderr
+    adapted = run_gaitlab(*ITE, "optimiser.repertoire=killed", "budget=2", "hydra.run.dir=adapt", cwd=outside)
+    assert adapted.code == 0, adapted.stderr
+    shutil.rmtree(outside / "killed" / "report")
 
     resumed = resume_map(outside / "killed")
     whole = build(plan_of(*settings), tmp_path)

@@ -97,6 +97,12 @@ class MapElites:
         self.scheduler.tell(np.asarray(batch.fitness, dtype=float), np.asarray(batch.descriptors, dtype=float),
                             worlds=np.asarray(batch.worlds, dtype=float))
 
+    def add(self, batch: BatchMessage) -> None:
+        """Put a recorded batch's evaluations in the archive, as telling it would, without the
+        emitters (which pair a tell with their own ask): the archive of a map read back."""
+        self.archive.add(np.asarray(batch.policies, dtype=float), np.asarray(batch.fitness, dtype=float),
+                         np.asarray(batch.descriptors, dtype=float), worlds=np.asarray(batch.worlds, dtype=float))
+
     def replay(self, batches: list[BatchMessage]) -> None:
         """Tell the recorded batches in order, checking each ask against the record."""
         for batch in batches:

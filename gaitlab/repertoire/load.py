@@ -55,10 +55,13 @@ class Repertoire:
 def load(path: str | Path) -> Repertoire:
     """The map in ``path`` (a ``gaitlab repertoire`` run folder or its ``repertoire.mcap``).
 
-    A finished map is read from its elites; one cut off by a kill is rebuilt from its recorded
-    batches, the way a resume rebuilds it."""
+    A finished map is read from its elites; one cut off by a kill is the archive its recorded
+    batches fill (a resume goes on from the same archive)."""
     record = read_map(find_map(path))
-    elites = record.elites if record.finished else _rebuilt_elites(record)
+    if record.finished:
+        elites = record.elites
+    else:   # cut before its settings or first batch were on disk: nothing to rebuild yet
+        elites = _rebuilt_elites(record) if record.batches and record.facts("repertoire") else []
     if not elites:
         raise RecordError(f"{record.path} holds no elite yet; let `gaitlab repertoire` evaluate at least one "
                           f"batch (or `gaitlab resume {record.path.parent}` finish it)")
@@ -72,7 +75,7 @@ def _rebuilt_elites(record: MapRecord) -> list[EliteMessage]:
     dimension = int(record.facts("gait")["dimension"])
     elites = MapElites(dimension, grid, settings, int(record.facts("gaitlab")["seed"]))
     for batch in record.batches:  # added in the order they were told: the same archive
-        elites.tell(batch)
+        elites.add(batch)
     return elites.elites()
 
 
