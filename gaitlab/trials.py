@@ -37,6 +37,7 @@ from gaitlab import exploits
 from gaitlab.contracts import Fitness, Gait, JointTable, Protocol, Robot, Score, Telemetry
 from gaitlab.errors import ConfigError, LinkFaultError, RobotError
 from gaitlab.events import Kind, Outcome, Stage, TrialEvent, robot_index
+from gaitlab.recording.messages import as_recorded
 
 #: told of an attempt's encoder samples while its trial runs: (the attempt's event, t, counts)
 LiveSamples = Callable[[TrialEvent, np.ndarray, np.ndarray], None]
@@ -184,7 +185,7 @@ class TrialExecutor:
         problem = telemetry_problem(telemetry, table)
         if problem:
             raise self._fault(Stage.ROBOT, "robot", f"returned telemetry that {problem}")
-        return telemetry
+        return as_recorded(telemetry)   # scored and checked as the record (and so a replay) holds it
 
     def _score(self, telemetry: Telemetry) -> Score:
         try:

@@ -127,7 +127,7 @@ def test_the_log_alone_reproduces_the_run_with_its_rules_detector_and_retests(ou
 
     def decisions(record):
         return [(e.event.kind, e.event.number, e.event.attempt, e.event.policy, e.event.fitness, e.event.outcome,
-                 e.event.action, e.event.told) for e in record.events]
+                 e.event.reason, e.event.action, e.event.told) for e in record.events]
 
     assert decisions(again) == decisions(original)
     assert any(e.event.outcome.value == "suspect" for e in original.events)  # the detector did decide things
@@ -152,11 +152,13 @@ def test_a_run_whose_trials_toppled_replays_exactly(outside):
     assert "replay: answers 12 logged, 0 repeat, 0 nearest" in result.stdout
 
     def decisions(record):
-        return [(t.event.policy, t.event.fitness, t.event.outcome, t.event.told, len(t.telemetry.command_deg))
-                for t in record.trials]
+        return [(t.event.policy, t.event.fitness, t.event.outcome, t.event.reason.removeprefix("as logged: "),
+                 t.event.flags, t.event.told, len(t.telemetry.command_deg)) for t in record.trials]
 
     assert decisions(again) == decisions(original)
     assert again.recommendation == original.recommendation
+    # the detector's reasons name times, which the live check once saw unrounded (MuJoCo's summed clock)
+    assert any(t.event.outcome.value == "suspect" and " t=" in t.event.reason for t in original.trials)
 
 
 def test_nothing_in_a_log_is_executed(outside, logged):

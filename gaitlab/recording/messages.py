@@ -7,7 +7,7 @@ its channel's schema (``tests/test_recording.py`` checks each with ``jsonschema`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -133,8 +133,24 @@ def schema_name(topic: str) -> str:
 # numbers, so a record copied by a resume holds the same values.
 
 
+#: decimals kept: times (10 us), commanded angles (0.001 deg), signal values
+TIME_DECIMALS, ANGLE_DECIMALS, VALUE_DECIMALS = 5, 3, 6
+
+
 def _rounded(values: Any, decimals: int) -> np.ndarray:
     return np.ascontiguousarray(np.round(np.asarray(values, dtype=float), decimals))
+
+
+def as_recorded(telemetry: Telemetry) -> Telemetry:
+    """The telemetry as its record will hold it (times, angles and signals at the record's
+    precision): what a run scores and checks, so that a replay of the record, which reads these
+    numbers back, scores and checks the same numbers."""
+    signals = {name: replace(signal, t=_rounded(signal.t, TIME_DECIMALS),
+                             values=_rounded(signal.values, VALUE_DECIMALS))
+               for name, signal in telemetry.signals.items()}
+    return replace(telemetry, encoder_t=_rounded(telemetry.encoder_t, TIME_DECIMALS),
+                   command_t=_rounded(telemetry.command_t, TIME_DECIMALS),
+                   command_deg=_rounded(telemetry.command_deg, ANGLE_DECIMALS), signals=signals)
 
 
 def telemetry_messages(event: TrialEvent, telemetry: Telemetry) -> list[tuple[str, dict[str, Any]]]:
@@ -144,16 +160,16 @@ def telemetry_messages(event: TrialEvent, telemetry: Telemetry) -> list[tuple[st
     angles = np.asarray(telemetry.command_deg, dtype=float).reshape(len(telemetry.command_t), joints)
     counts = np.asarray(telemetry.encoder_counts, dtype=np.int64).reshape(-1, 2)
     messages = [
-        (COMMAND_TOPIC, {"of": of, "t_s": _rounded(telemetry.command_t, 5), "joints": list(telemetry.joints),
-                         "angles_deg": _rounded(angles.T, 3)}),
-        (ENCODER_TOPIC, {"of": of, "t_s": _rounded(telemetry.encoder_t, 5),
+        (COMMAND_TOPIC, {"of": of, "t_s": _rounded(telemetry.command_t, TIME_DECIMALS),
+                         "joints": list(telemetry.joints), "angles_deg": _rounded(angles.T, ANGLE_DECIMALS)}),
+        (ENCODER_TOPIC, {"of": of, "t_s": _rounded(telemetry.encoder_t, TIME_DECIMALS),
                          "left": np.ascontiguousarray(counts[:, 0]), "right": np.ascontiguousarray(counts[:, 1])}),
     ]
     for name, signal in telemetry.signals.items():
         values = np.asarray(signal.values, dtype=float).reshape(len(signal.t), -1)
-        messages.append((SIGNAL_PREFIX + name, {"of": of, "name": name, "t_s": _rounded(signal.t, 5),
+        messages.append((SIGNAL_PREFIX + name, {"of": of, "name": name, "t_s": _rounded(signal.t, TIME_DECIMALS),
                                                 "columns": list(signal.columns), "unit": signal.unit,
-                                                "values": _rounded(values.T, 6)}))
+                                                "values": _rounded(values.T, VALUE_DECIMALS)}))
     return messages
 
 
