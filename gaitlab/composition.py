@@ -219,7 +219,37 @@ def _compose_or_explain(overrides: list[str], registry: Registry) -> Any:
             raise UnknownPluginError(missing.group(1), missing.group(2), registry.names(missing.group(1))) from None
         if missing and missing.group(1) == "hydra/launcher":
             raise ConfigError(_launcher_missing(missing.group(2))) from None
-        raise ConfigError(_one_line(exc)) from None
+        line = _one_line(exc)
+        raise ConfigError(_wrong_type(line, overrides) or line) from None
+
+
+#: OmegaConf's words for a value of the wrong type -> what the setting takes, and how to write it
+_TYPE_ERRORS = (
+    ("is not a ListConfig, list or tuple", "is not a list", "write a list: {key}=[{value}]"),
+    ("is not a valid bool", "is not true or false", "set {key}=true or {key}=false"),
+    ("could not be converted to Integer", "{holds}is not a whole number", "give a whole number"),
+    ("could not be converted to Float", "{holds}is not a number", "give a number"),
+    ("to string", "is a list, but {key} takes one value", "give one value"),
+)
+
+
+def _wrong_type(line: str, overrides: list[str]) -> str | None:
+    """A clear line for OmegaConf's "Error merging override KEY=VALUE; <why>; full_key: ..." when
+    the value has the wrong type (None for any other error)."""
+    found = re.match(r"Error merging override ([^=;]+)=(.*?); (.*?); full_key: (\S+)$", line)
+    if found is None:
+        return None
+    key, value, why, full_key = found.groups()
+    for words, what, fix in _TYPE_ERRORS:
+        if words in why:
+            item = re.search(r"Value '(.*?)' of type", why)
+            holds = f"holds {item.group(1)!r}, which " if item and full_key != key else ""
+            kind = key.split(".", 1)[0]
+            chosen = [o for o in overrides if o.startswith(f"{kind}=")] if kind in KINDS else []
+            helped = f"gaitlab {chosen[-1]} --help" if chosen else "gaitlab --help"
+            return (f"{key}={value} {what.format(key=key, holds=holds)}; {fix.format(key=key, value=value)} "
+                    f"(`{helped}` lists what {key} takes)")
+    return None
 
 
 def _launcher_missing(name: str) -> str:

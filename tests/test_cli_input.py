@@ -99,3 +99,20 @@ def test_an_unknown_key_is_refused_like_a_typo(outside, args, expected):
     line = assert_refused_before_any_trial(outside, *args)
     assert expected in line
     assert "To append" not in line and "use +" not in line
+
+
+@pytest.mark.parametrize("args, expected", [
+    (("robot=mujoco", "robot.weak_joints=left.2"),
+     "robot.weak_joints=left.2 is not a list; write a list: robot.weak_joints=[left.2] "
+     "(`gaitlab robot=mujoco --help` lists what robot.weak_joints takes)"),
+    (("robot.caster=maybe",), "robot.caster=maybe is not true or false; set robot.caster=true or robot.caster=false"),
+    (("gait.steps=abc",), "gait.steps=abc is not a whole number; give a whole number (`gaitlab --help`"),
+    (("budget=2.5",), "budget=2.5 is not a whole number"),
+    (("fitness.alpha=x",), "fitness.alpha=x is not a number; give a number"),
+    (("robot.locked_joints=[a]",), "robot.locked_joints=[a] holds 'a', which is not a whole number"),
+    (("robot.legs=[left]",), "robot.legs=[left] is a list, but robot.legs takes one value"),
+])
+def test_a_value_of_the_wrong_type_says_what_the_setting_takes(outside, args, expected):
+    line = assert_refused_before_any_trial(outside, *args)
+    assert expected in line
+    assert "ListConfig" not in line and "full_key" not in line

@@ -396,6 +396,7 @@ def test_joint_mismatch_and_lifecycle_raise_robot_error():
     ({"ground": "sand"}, "ground"),
     ({"weak_joints": ["left.4"]}, "weak_joints"),
     ({"legs": "left", "weak_joints": ["right.2"]}, "leaves that leg off"),
+    ({"legs": "left", "missing_tibia": ["right"]}, "robot.missing_tibia names right, but robot.legs=left leaves"),
     ({"weak_joints": ["left.2"], "seized_joints": ["left.2"]}, "either weak or seized"),
     ({"joint_min_deg": [10.0, 20.0]}, "needs 3"),
     ({"topple_deg": 5.0}, "topple_deg"),

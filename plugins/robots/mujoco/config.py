@@ -94,6 +94,10 @@ def check_combination(config: MujocoConfig) -> None:
     if absent:
         raise ConfigError(f"robot.weak_joints/seized_joints name {absent[0]}, but robot.legs={config.legs} leaves "
                           f"that leg off; damage a fitted leg or fit it")
+    unfitted = [side for side in config.missing_tibia if not fitted(config, side)]
+    if unfitted:   # else the damage would do nothing, yet stand in the record as if it did
+        raise ConfigError(f"robot.missing_tibia names {unfitted[0]}, but robot.legs={config.legs} leaves that leg "
+                          f"off; break a fitted leg's tibia or fit the leg")
     both = sorted(set(config.weak_joints) & set(config.seized_joints))
     if both:
         raise ConfigError(f"{both[0]} is in both robot.weak_joints and robot.seized_joints; a servo is either weak "
