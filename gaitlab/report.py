@@ -103,11 +103,21 @@ def _positive(text: str) -> int:
     return int(text)
 
 
+#: what a report folder holds: its Markdown and figures, and the folders of the plays behind them
+#: (``walk``: the recommendation played for the walk picture; ``truth``: a multirun's judge)
+REPORT_SUFFIXES, REPORT_FOLDERS = (".md", ".png", ".gif"), ("walk", "truth")
+
+
 def _prepare(out: Path, force: bool) -> None:
-    """A folder for the report: new, or an earlier report's replaced with ``force``."""
+    """A folder for the report: new, or an earlier report's replaced with ``force``; never a
+    folder that holds anything else (a run's record above all)."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} is a file; give a folder for the report")
     if out.is_dir() and any(out.iterdir()):
+        foreign = _not_of_a_report(out)
+        if foreign is not None:
+            raise ConfigError(f"--out {out} holds {foreign.name}, which no report writes, so it is not an earlier "
+                              f"report to replace; give --out a new or empty folder")
         if not force:
             raise ConfigError(f"{out} already holds a report; give --force to replace it, or --out DIR")
         shutil.rmtree(out)
@@ -115,6 +125,16 @@ def _prepare(out: Path, force: bool) -> None:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"--out {out}: cannot make the folder ({exc.strerror})") from None
+
+
+def _not_of_a_report(folder: Path) -> Path | None:
+    """An entry of ``folder`` that a report does not write, a record first (None: it is a report's)."""
+    entries = sorted(folder.iterdir())
+    if (folder / "report.md").is_file():
+        entries = [e for e in entries if e.is_symlink() or not (
+            e.name in REPORT_FOLDERS if e.is_dir() else e.suffix in REPORT_SUFFIXES)]
+    records = [e for e in entries if e.suffix == ".mcap" or e.name == ".hydra"]
+    return (records + entries)[0] if entries else None
 
 
 def _say(text: str) -> None:

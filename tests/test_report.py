@@ -113,6 +113,19 @@ def test_a_run_with_penalised_and_refused_trials_reports_what_was_told(outside):
     assert again.code == 2 and "already holds a report; give --force" in again.stderr
     assert run_gaitlab("report", "run", "--no-gif", "--force", cwd=outside).code == 0
 
+    # --force replaces a report, never anything else: not the run (nor the record reported), not
+    # a folder of runs, not a report a note was added to
+    record = (outside / "run" / "trials.mcap").read_bytes()
+    (outside / "run" / "report" / "notes.txt").write_text("kept")
+    for source, out, kept in (("run", "run", "trials.mcap"), ("run/trials.mcap", "run", "trials.mcap"),
+                              ("run", ".", ""), ("run", "run/report", "notes.txt")):
+        refused = run_gaitlab("report", source, "--no-gif", "--force", "--out", out, cwd=outside)
+        assert refused.code == 2, refused.stderr
+        assert f"holds {kept}" in refused.stderr and "which no report writes" in refused.stderr
+        assert "Traceback" not in refused.stderr
+    assert (outside / "run" / "trials.mcap").read_bytes() == record
+    assert (outside / "run" / "report" / "notes.txt").read_text() == "kept"
+
 
 MUJOCO_SHORT = ("robot=mujoco", "optimiser=random", "budget=2", "protocol.steps=20", "protocol.cycles=1",
                 "protocol.rest_s=0.1", "hydra.run.dir=run")
