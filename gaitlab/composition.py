@@ -38,6 +38,7 @@ from omegaconf.errors import OmegaConfBaseException
 from gaitlab.contracts import Plugin, Protocol
 from gaitlab.errors import ConfigError, GaitlabError, UnknownPluginError, closest, did_you_mean
 from gaitlab.registry import KINDS, PluginInfo, Registry
+from gaitlab.runfolder import holder, record_name as saved_record_name
 from gaitlab.settings import RunConfig, check_config, check_run_config
 
 CONFIG_MODULE = "gaitlab.conf"
@@ -580,8 +581,15 @@ def _check_unused(folder: Path, record: str, output_subdir: str | None, given: s
         raise ConfigError(f"{given} already holds a run (its record {record_path}); {resume}choose a new "
                           f"folder ({key}=...) so no recorded trial is overwritten")
     if output_subdir is not None and os.path.lexists(folder / str(output_subdir)):
-        raise ConfigError(f"{given} already holds a run's config ({folder / str(output_subdir)}); choose a "
-                          f"new folder ({key}=...) so it is not overwritten")
+        busy = holder(folder)
+        if busy is not None:   # a run that has not recorded its first trial yet (connecting, settling)
+            raise ConfigError(f"{given} is in use by {busy}; wait for it to finish or stop it first, or choose a "
+                              f"new folder ({key}=...)")
+        if os.path.lexists(folder / saved_record_name(folder)):
+            raise ConfigError(f"{given} already holds a run's config ({folder / str(output_subdir)}); choose a "
+                              f"new folder ({key}=...) so it is not overwritten")
+        # else the config of a run stopped before it recorded anything: nothing to lose, so the
+        # same command may start again here (Hydra writes the config afresh)
 
 
 def _check_writable(folder: Path, given: str, key: str) -> None:

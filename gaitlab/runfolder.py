@@ -38,8 +38,29 @@ def find_record(run: str | Path) -> Path:
         raise ConfigError(f"{run} is neither a run folder nor a record; give a run's folder (outputs/DATE/TIME)")
     path = run / record_name(run)
     if not path.is_file():
+        started = _started_with(run)
+        if started is not None:   # Hydra wrote the run's config, then the run was stopped: killed, or a power cut
+            raise RecordError(f"{run} holds no {path.name}: its run stopped before it recorded a trial, so nothing "
+                              f"is lost and there is nothing to resume; start it again: {started}")
         raise RecordError(f"{run} holds no {path.name}; give the folder of a gaitlab run")
     return path
+
+
+def _started_with(run: Path) -> str | None:
+    """The command that starts the run of ``run`` again, from the overrides Hydra saved for it."""
+    saved = run / ".hydra" / "overrides.yaml"
+    if not saved.is_file():
+        return None
+    import yaml
+
+    try:
+        overrides = yaml.safe_load(saved.read_text(errors="replace")) or []
+    except yaml.YAMLError:
+        return None
+    if not isinstance(overrides, list):
+        return None
+    kept = [str(o) for o in overrides if not str(o).startswith("hydra.run.dir=")]
+    return " ".join(["gaitlab", *kept, f"hydra.run.dir={run}"])
 
 
 def record_name(folder: Path) -> str:
@@ -73,6 +94,21 @@ def locked(folder: Path, doing: str) -> Iterator[None]:
         with contextlib.suppress(OSError):
             os.unlink(folder / LOCK_NAME)  # while held: the next process makes a fresh file
         os.close(fd)
+
+
+def holder(folder: Path) -> str | None:
+    """Who holds ``folder``'s lock (None: no process does), without taking it."""
+    try:
+        fd = os.open(folder / LOCK_NAME, os.O_RDONLY)
+    except OSError:
+        return None   # no lock file: no process ever held it, or the last one let it go
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return None
+    except BlockingIOError:
+        return os.read(fd, 400).decode(errors="replace").strip() or "another process"
+    finally:
+        os.close(fd)   # and with it the shared lock, if it was taken
 
 
 def _acquire(path: Path, doing: str) -> int:

@@ -8,12 +8,16 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
 
-from helpers import refusal, run_gaitlab
+from helpers import refusal, run_gaitlab, start_gaitlab
+from gaitlab.recording import read_record
+from gaitlab.runfolder import locked
 
 SHORT = ("budget=1", "protocol.cycles=1", "protocol.rest_s=0", "live=false")
 
@@ -96,6 +100,42 @@ def test_a_run_folder_that_holds_a_config_is_left_untouched(outside):
     line = refusal(run_gaitlab(*SHORT, "record=other.mcap", "hydra.run.dir=run", cwd=outside))
     assert f"hydra.run.dir=run already holds a run's config ({Path('run/.hydra')})" in line
     assert snapshot(outside / "run") == before
+
+
+def _killed_before_its_record(outside: Path, folder: str) -> Path:
+    """A run SIGKILLed once Hydra has written its config, before the run made its record."""
+    for _ in range(5):   # the window is a few hundred ms; poll it closely
+        shutil.rmtree(outside / folder, ignore_errors=True)
+        proc = start_gaitlab(*SHORT, "seed=6", f"hydra.run.dir={folder}", cwd=outside)
+        deadline = time.monotonic() + 60
+        while not (outside / folder / ".hydra" / "overrides.yaml").exists() and time.monotonic() < deadline:
+            time.sleep(0.002)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=30)
+        if not (outside / folder / "trials.mcap").exists():
+            return outside / folder
+    pytest.skip("the run made its record before it could be killed")
+
+
+def test_a_run_killed_before_it_recorded_a_trial_starts_again_in_its_folder(outside):
+    run = _killed_before_its_record(outside, "run")
+    resumed = run_gaitlab("resume", "run", cwd=outside)
+    assert resumed.code == 2 and "Traceback" not in resumed.stderr
+    line = resumed.stderr.strip().splitlines()[-1]
+    assert "stopped before it recorded a trial, so nothing is lost and there is nothing to resume" in line
+    again = line.split("start it again: ", 1)[1].split()
+    assert again[0] == "gaitlab" and "seed=6" in again and again[-1] == "hydra.run.dir=run"
+    started = run_gaitlab(*again[1:], cwd=outside)   # the command the line gives
+    assert started.code == 0, started.stderr
+    assert len(read_record(run / "trials.mcap").trials) == 1
+
+
+def test_a_run_folder_whose_run_has_not_recorded_yet_is_refused_while_it_lives(outside):
+    (outside / "run" / ".hydra").mkdir(parents=True)
+    with locked(outside / "run", "gaitlab budget=1 (connecting)"):
+        line = refusal(run_gaitlab(*SHORT, "hydra.run.dir=run", cwd=outside))
+    assert f"hydra.run.dir=run is in use by gaitlab process {os.getpid()} (gaitlab budget=1 (connecting)" in line
+    assert not (outside / "run" / "trials.mcap").exists()
 
 
 def test_a_sweep_folder_and_its_job_folders_are_left_untouched(outside):
