@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import shutil
@@ -184,7 +185,8 @@ def _trials(path):
 
 def test_a_run_on_the_same_robot_tells_bayes_the_earlier_trials_and_records_them(tmp_path):
     _run(tmp_path / "a", "budget=6", "seed=1")
-    _run(tmp_path / "b", "budget=3", "seed=1", f"prior={tmp_path / 'a'}")
+    # robot.realtime only paces the simulator (the physics is the same): still the same robot
+    _run(tmp_path / "b", "budget=3", "seed=1", "robot.realtime=50", f"prior={tmp_path / 'a'}")
     earlier, record = read_record(tmp_path / "a" / "trials.mcap"), read_record(tmp_path / "b" / "trials.mcap")
     runs = json.loads(record.metadata["prior"]["runs"])
     assert [r["same_robot"] for r in runs] == [True]
@@ -192,6 +194,17 @@ def test_a_run_on_the_same_robot_tells_bayes_the_earlier_trials_and_records_them
     # the same seed's design, minus the 6 points the earlier run measured already
     from_scratch = [t.event.policy for t in read_record(tmp_path / "a" / "trials.mcap").trials]
     assert all(not np.allclose(t.event.policy, p) for t in record.trials for p in from_scratch)
+
+
+def test_a_simulator_paced_in_real_time_measures_the_same_world():
+    from gaitlab.plugins.robots.mujoco import MujocoRobot
+    from gaitlab.plugins.robots.pymunk import PymunkRobot
+
+    for robot in (PymunkRobot, MujocoRobot):
+        paced = dataclasses.replace(robot.Config(), realtime=1.0)
+        assert robot.world_settings(paced) == robot.world_settings(robot.Config())
+        rougher = dataclasses.replace(robot.Config(), friction=0.5)
+        assert robot.world_settings(rougher) != robot.world_settings(robot.Config())
 
 
 def test_a_run_in_another_world_is_prior_knowledge_and_bayes_starts_at_its_best(tmp_path):

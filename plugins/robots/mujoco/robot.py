@@ -41,6 +41,7 @@ class MujocoRobot(Robot[MujocoConfig]):
     joints = JOINTS
     simulator = True       # trials cost no robot time: the report may play more of them
     deterministic = True   # noise comes from (seed, trial index) alone
+    incidental_settings = ("realtime",)   # pacing only: the physics is the same
     gif_frames = 60        # frames of a walk picture at most (4 s at 15 frames a second)
 
     def __init__(self, config: MujocoConfig | None = None, seed: int = 0):

@@ -36,6 +36,7 @@ class PymunkRobot(Robot[PymunkConfig]):
     name = "pymunk"
     simulator = True       # trials cost no robot time: the report may play more of them
     deterministic = True   # noise comes from (seed, trial index) alone
+    incidental_settings = ("realtime",)   # pacing only: the physics is the same
 
     def __init__(self, config: PymunkConfig | None = None, seed: int = 0):
         from gaitlab.plugins.robots.pymunk.world import WORLDS
