@@ -234,13 +234,17 @@ _TYPE_ERRORS = (
 )
 
 
-def _wrong_type(line: str, overrides: list[str]) -> str | None:
+def _wrong_type(line: str, overrides: Sequence[str]) -> str | None:
     """A clear line for OmegaConf's "Error merging override KEY=VALUE; <why>; full_key: ..." when
     the value has the wrong type (None for any other error)."""
     found = re.match(r"Error merging override ([^=;]+)=(.*?); (.*?); full_key: (\S+)$", line)
     if found is None:
         return None
-    key, value, why, full_key = found.groups()
+    return _type_mismatch(*found.groups(), overrides)
+
+
+def _type_mismatch(key: str, value: str, why: str, full_key: str, overrides: Sequence[str]) -> str | None:
+    """What ``key=value`` should have been, from OmegaConf's reason ``why`` (None: not a type error)."""
     for words, what, fix in _TYPE_ERRORS:
         if words in why:
             item = re.search(r"Value '(.*?)' of type", why)
@@ -494,7 +498,14 @@ def _set(cfg: Any, override: Override) -> None:
     key = override.key_or_group
     if OmegaConf.select(cfg, key, default=_MISSING_KEY) is _MISSING_KEY:
         raise ConfigError(f"{key} is not a setting of this run; `gaitlab <kind>=<name> --cfg job` lists them")
-    OmegaConf.update(cfg, key, override.value(), merge=True)
+    try:
+        OmegaConf.update(cfg, key, override.value(), merge=True)
+    except (OmegaConfBaseException, ValueError) as exc:   # the override's fault, not the record's
+        line = _one_line(exc)
+        full_key = re.search(r"full_key: (\S+)", line)
+        value = override.input_line.split("=", 1)[1]
+        raise ConfigError(_type_mismatch(key, value, line, full_key.group(1) if full_key else key, ())
+                          or f"{override.input_line}: {line}") from None
 
 
 _MISSING_KEY = object()

@@ -72,9 +72,10 @@ def continuation(events: list[TrialEvent], budget: int, retest_every: int, finis
 
 
 def _check_budget(trials: int, budget: int, finished: bool) -> None:
+    if trials > budget:
+        go_on = (f"to go on, give a budget above {trials}, e.g. budget={trials + 50}" if finished
+                 else f"give budget={trials} or more")
+        raise ConfigError(f"the run already has {trials} trials, more than budget={budget}; {go_on}")
     if trials >= budget and finished:
         raise ConfigError(f"the run is complete ({trials} of {budget} trials); to go on, give a larger budget, "
                           f"e.g. budget={trials + 50}")
-    if trials > budget:
-        raise ConfigError(f"the run already has {trials} trials, more than budget={budget}; give budget={trials} "
-                          f"or more")

@@ -58,3 +58,7 @@ def test_nothing_to_run_says_how_to_go_on():
         continuation([trial(1), trial(2)], budget=2, retest_every=0, finished=True)
     with pytest.raises(ConfigError, match="more than budget=1; give budget=2"):
         continuation([trial(1), trial(2)], budget=1, retest_every=0, finished=False)
+    # a finished run asked for fewer trials than it has: not "complete (2 of 1 trials)"
+    with pytest.raises(ConfigError, match=r"already has 2 trials, more than budget=1; to go on, give a budget "
+                                          r"above 2, e.g. budget=52"):
+        continuation([trial(1), trial(2)], budget=1, retest_every=0, finished=True)

@@ -112,6 +112,20 @@ def test_a_record_of_another_seed_is_refused_and_left_as_it_was(outside):
     assert path.read_bytes() == before
 
 
+@pytest.mark.parametrize("override, expected", [
+    ("budget=abc", "budget=abc is not a whole number; give a whole number"),
+    ("robot.noise=maybe", "robot.noise=maybe is not true or false; set robot.noise=true or robot.noise=false"),
+    ("robot.locked_joints=1", "robot.locked_joints=1 is not a list; write a list: robot.locked_joints=[1]"),
+])
+def test_a_bad_override_of_a_resume_is_named_and_the_record_is_not_blamed(tmp_path, override, expected):
+    run_in_process(tmp_path, "budget=2", "live=false", *SHORT)
+    before = (tmp_path / "trials.mcap").read_bytes()
+    result = run_gaitlab("resume", str(tmp_path), override, cwd=tmp_path)
+    assert result.code == 2 and expected in result.stderr, result.stderr
+    assert "the record's config" not in result.stderr
+    assert (tmp_path / "trials.mcap").read_bytes() == before
+
+
 def test_a_copy_cut_off_by_a_crash_is_discarded_and_the_record_is_intact(tmp_path):
     run_in_process(tmp_path, "budget=4", "live=false", *SHORT)
     path = tmp_path / "trials.mcap"
