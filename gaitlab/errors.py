@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import difflib
 from collections.abc import Callable, Iterable
-from typing import NoReturn
+from typing import Any, NoReturn
 
 
 class GaitlabError(Exception):
@@ -76,8 +76,14 @@ class RobotError(GaitlabError):
 class LinkFaultError(RobotError):
     """The link to the robot failed during a trial and the robot's own recovery gave up on it.
 
-    The runner records the trial with outcome ``link_fault`` and applies its outcome policy.
+    The runner records the trial with outcome ``link_fault`` and applies its outcome policy;
+    ``faults`` (as :attr:`gaitlab.Telemetry.faults`: each a dict with at least ``fault``) go in
+    the attempt's record.
     """
+
+    def __init__(self, message: str, faults: list[dict[str, Any]] | None = None):
+        super().__init__(message)
+        self.faults = list(faults or [])
 
 
 class RecordError(GaitlabError):

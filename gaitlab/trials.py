@@ -65,10 +65,11 @@ class _Closed(Exception):
     """The attempt ends early with this outcome (nothing after its stage runs)."""
 
     def __init__(self, outcome: Outcome, stage: Stage, reason: str, interrupted: bool = False,
-                 telemetry: Telemetry | None = None):
+                 telemetry: Telemetry | None = None, faults: list[dict[str, Any]] | None = None):
         super().__init__(reason)
         self.outcome, self.stage, self.reason, self.interrupted = outcome, stage, reason, interrupted
         self.telemetry = telemetry  # what the robot measured before the attempt failed, if it moved
+        self.faults = faults or []  # the link faults of an attempt lost on the link
 
 
 class TrialExecutor:
@@ -173,7 +174,7 @@ class TrialExecutor:
             else:
                 telemetry = self.robot.run_trial(table, self.protocol, event.robot_index, samples=sink)
         except LinkFaultError as fault:
-            raise _Closed(Outcome.LINK_FAULT, Stage.ROBOT, str(fault)) from None
+            raise _Closed(Outcome.LINK_FAULT, Stage.ROBOT, str(fault), faults=fault.faults) from None
         except RobotError as refusal:
             raise _Closed(Outcome.REFUSED, Stage.ROBOT, f"{self.names['robot']} refused the table: {refusal}") from None
         except KeyboardInterrupt:
@@ -238,6 +239,8 @@ class TrialExecutor:
         if closed.telemetry is not None:  # the robot moved: its time, counts and facts are kept
             event.robot_s, event.final_counts = self.protocol.gait_s, list(telemetry.final_counts)
             event.faults, event.info = jsonable(list(telemetry.faults)), jsonable(telemetry.info)
+        if closed.faults:
+            event.faults = jsonable(list(closed.faults))
         return Measured(event, telemetry, closed.interrupted)
 
 

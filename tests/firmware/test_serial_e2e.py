@@ -75,4 +75,7 @@ def test_firmware_killed_mid_run_loses_nothing(sim, tmp_path):
     assert "failed while the robot was moving" in failed[0]["reason"] and "(reconnect after" in failed[0]["reason"]
     # the reason names no trial of its own: the robot's 0-based index read as "trial 0" beside trial 1
     assert not re.search(r"\btrial \d", failed[0]["reason"]), failed[0]["reason"]
+    # and the faults themselves are in the attempt's record, not only in its reason
+    assert [(f["attempt"], f["moving"]) for f in failed[0]["faults"]] == [(1, True)]
+    assert "lost the link" in failed[0]["faults"][0]["fault"] and "reconnect" in failed[0]["faults"][0]["recovery"]
     assert topics["/trial"][0]["attempt"] == 2

@@ -146,6 +146,9 @@ def test_silent_board_while_moving_is_a_link_fault(sim):
 def test_a_link_that_stays_down_past_the_reconnect_budget_is_a_link_fault(sim):
     with robot_on(sim, reconnect_attempts=2, connect_timeout_s=0.3) as robot:
         sim.kill()
+        # gone as an unplugged USB board's port is: the dead board's /dev/pts number may be handed
+        # to another test's board meanwhile, which a reconnect through the link would then find
+        sim.link.unlink()
         with pytest.raises(LinkFaultError, match=r"2 reconnects over .* failed"):
             robot.run_trial(walking_table(20), FAST, 0)
         with pytest.raises(LinkFaultError, match=r"2 reconnects over .* failed"):

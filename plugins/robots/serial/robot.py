@@ -381,7 +381,7 @@ class SerialRobot(Robot[SerialConfig]):
             return telemetry
         raise LinkFaultError(f"the attempt failed {len(faults)} times on link faults before the robot moved "
                              f"(last: {faults[-1]['fault']}); check the link to {self.config.port} or raise "
-                             f"robot.trial_attempts")
+                             f"robot.trial_attempts", faults)
 
     def _fault_while_moving(self, trial_index: int, faults: list[dict[str, Any]]) -> LinkFaultError:
         """The link failed once the robot moved: recover the link for the next attempt, and say so."""
@@ -392,7 +392,7 @@ class SerialRobot(Robot[SerialConfig]):
         listed = "; ".join(f"attempt {f['attempt']}: {f['fault']}" + (f" ({f['recovery']})" if "recovery" in f else "")
                            for f in faults)
         return LinkFaultError(f"the link to {self.config.port} failed while the robot was "
-                              f"moving, so it may be anywhere; reset it before the gait runs again (faults: {listed})")
+                              f"moving, so it may be anywhere; reset it before the gait runs again (faults: {listed})", faults)
 
     def _info(self, trial_index: int, attempt: int) -> dict[str, Any]:
         return {"robot": "serial", "mode": self.config.mode, "trial_index": trial_index, "attempts": attempt,
