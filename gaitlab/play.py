@@ -15,6 +15,7 @@ column per joint, in degrees, rounded to the robot's resolution as the robot wou
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import sys
@@ -26,7 +27,7 @@ import numpy as np
 
 from gaitlab import console
 from gaitlab.composition import RunPlan
-from gaitlab.errors import ConfigError
+from gaitlab.errors import ConfigError, GaitlabError
 from gaitlab.events import Outcome
 from gaitlab.operator import operator_for
 from gaitlab.recording import Record
@@ -59,8 +60,16 @@ def main(argv: list[str]) -> int:
         console.say(f"joint table of {source}: {args.export}")
     if not args.repeat:
         return 0
-    with locked(out_dir, command_line()):
-        played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
+    made = not out_dir.exists()
+    try:
+        with locked(out_dir, command_line()):
+            played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
+    except GaitlabError:
+        if made:   # refused before it wrote anything (a robot that would not connect): no empty folder left
+            for folder in (out_dir, out_dir.parent) if not args.out else (out_dir,):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()   # only if empty
+        raise
     console.say(summary_line(played, source, plan))
     console.say(f"record: {run.record_path}")
     return 0 if any(m.event.outcome is Outcome.OK for m in played) else 2

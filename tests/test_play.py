@@ -77,3 +77,10 @@ def test_export_the_joint_table_without_a_robot(run_folder):
 def test_play_errors_are_one_line(run_folder, args, expected):
     result = run_gaitlab("play", str(run_folder), *args, cwd=run_folder.parent)
     assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and expected in result.stderr
+
+
+def test_a_play_refused_at_connect_leaves_no_empty_play_folder(run_folder, tmp_path):
+    result = run_gaitlab("play", str(run_folder), "--repeat", "1", "robot=serial", f"robot.port={tmp_path / 'nope'}",
+                         cwd=run_folder.parent)
+    assert result.code == 2 and "does not exist" in result.stderr, result.stderr
+    assert not (run_folder / "play").exists()
