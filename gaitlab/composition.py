@@ -240,7 +240,8 @@ def _wrong_type(line: str, overrides: Sequence[str]) -> str | None:
     found = re.match(r"Error merging override ([^=;]+)=(.*?); (.*?); full_key: (\S+)$", line)
     if found is None:
         return None
-    return _type_mismatch(*found.groups(), overrides)
+    key, value, why, full_key = found.groups()
+    return _type_mismatch(key, value, why, full_key, overrides)
 
 
 def _type_mismatch(key: str, value: str, why: str, full_key: str, overrides: Sequence[str]) -> str | None:
@@ -503,7 +504,7 @@ def _set(cfg: Any, override: Override) -> None:
     except (OmegaConfBaseException, ValueError) as exc:   # the override's fault, not the record's
         line = _one_line(exc)
         full_key = re.search(r"full_key: (\S+)", line)
-        value = override.input_line.split("=", 1)[1]
+        value = (override.input_line or "").partition("=")[2]
         raise ConfigError(_type_mismatch(key, value, line, full_key.group(1) if full_key else key, ())
                           or f"{override.input_line}: {line}") from None
 

@@ -85,7 +85,9 @@ def summary_text(summary: RunSummary) -> str:
         lines.append(f"recommended policy ({rec.basis}, fitness {rec.estimate:.1f}):")
         lines += [f"  {name:<18} {value:8.2f} {summary.units[name]}" for name, value in summary.physical.items()]
         if summary.clipped:
-            lines.append("  the robot plays it within its joint limits: " + "; ".join(summary.clipped))
+            refused = plan.settings.limits == "refuse"
+            lines.append(("  the robot refuses it (limits=refuse; limits=clip clips instead): " if refused else
+                          "  the robot plays it within its joint limits: ") + "; ".join(summary.clipped))
     lines += _retest_lines(summary)
     best = summary.best_observed
     if best is not None:

@@ -38,27 +38,25 @@ def find_record(run: str | Path) -> Path:
         raise ConfigError(f"{run} is neither a run folder nor a record; give a run's folder (outputs/DATE/TIME)")
     path = run / record_name(run)
     if not path.is_file():
-        started = _started_with(run)
-        if started is not None:   # Hydra wrote the run's config, then the run was stopped: killed, or a power cut
+        if (run / ".hydra").is_dir():   # Hydra wrote the run's config, then the run was stopped: killed, a power cut
             raise RecordError(f"{run} holds no {path.name}: its run stopped before it recorded a trial, so nothing "
-                              f"is lost and there is nothing to resume; start it again: {started}")
+                              f"is lost and there is nothing to resume; start it again: {_started_with(run)}")
         raise RecordError(f"{run} holds no {path.name}; give the folder of a gaitlab run")
     return path
 
 
-def _started_with(run: Path) -> str | None:
-    """The command that starts the run of ``run`` again, from the overrides Hydra saved for it."""
-    saved = run / ".hydra" / "overrides.yaml"
-    if not saved.is_file():
-        return None
+def _started_with(run: Path) -> str:
+    """The command that starts the run of ``run`` again, from the overrides Hydra saved for it
+    (in words when they were not all written: the run may have been killed while Hydra wrote them)."""
     import yaml
 
+    saved = run / ".hydra" / "overrides.yaml"
     try:
-        overrides = yaml.safe_load(saved.read_text(errors="replace")) or []
+        overrides = yaml.safe_load(saved.read_text(errors="replace")) if saved.is_file() else None
     except yaml.YAMLError:
-        return None
-    if not isinstance(overrides, list):
-        return None
+        overrides = None
+    if not isinstance(overrides, list):   # an empty file too: a list is written whole, "[]" when empty
+        return f"give its command again with hydra.run.dir={run}"
     kept = [str(o) for o in overrides if not str(o).startswith("hydra.run.dir=")]
     return " ".join(["gaitlab", *kept, f"hydra.run.dir={run}"])
 

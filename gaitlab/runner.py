@@ -424,9 +424,18 @@ class Run:
             basis=rec.basis, trials=len(self.trials),
             best_observed=BestObserved(best.number, best.fitness, best.policy) if best else None,
             retest=[RetestSummary(r.policy, r.source, r.values, r.mean, r.std, r.others) for r in retests])
+        never = self._never_measured(rec.policy)
+        if never and best is not None:   # e.g. a refused table told its penalty, above every measured value
+            message.optimiser_pick = {"policy": message.policy, "estimate": message.estimate, "basis": rec.basis}
+            message.policy, message.estimate = best.policy, best.fitness
+            message.physical = self.executor.physical(np.asarray(best.policy))
+            message.basis = f"best measured trial, #{best.number}: the optimiser's pick was {never}, never measured"
+        elif never:
+            message.basis = f"{rec.basis}; {never}, never measured: no trial of the run was measured and told"
         winner = max((r for r in retests if r.values), key=lambda r: r.mean, default=None)
         if winner is not None:
-            message.optimiser_pick = {"policy": message.policy, "estimate": message.estimate, "basis": rec.basis}
+            message.optimiser_pick = message.optimiser_pick or {"policy": message.policy, "estimate": message.estimate,
+                                                                "basis": rec.basis}
             message.policy, message.estimate = winner.policy, winner.mean
             message.physical = self.executor.physical(np.asarray(winner.policy))
             message.basis = f"re-tested: mean of {len(winner.values)} repeats"
@@ -435,6 +444,14 @@ class Run:
         elif self.optimiser_stopped:
             message.stopped = f"{self.plugins.names['optimiser']} finished: {self.optimiser_stopped}"
         return message
+
+    def _never_measured(self, policy: np.ndarray) -> str:
+        """How the trials of ``policy`` went when none was measured and told as measured (''
+        when one was, or when the optimiser picked a policy it never asked, as a model may)."""
+        same = [m.event for m in self.trials if np.allclose(m.event.policy, policy, rtol=0.0, atol=1e-12)]
+        if not same or any(e.action is Action.TELL and e.measured for e in same):
+            return ""
+        return " and ".join(sorted({f"{e.outcome.value} ({e.action.value})" for e in same}))
 
     def _summary(self, recommendation: Recommendation | None, stop: Stop | None,
                  retests: Sequence[Retested] = ()) -> RunSummary:

@@ -37,7 +37,6 @@ from gaitlab import exploits
 from gaitlab.contracts import Fitness, Gait, JointTable, Protocol, Robot, Score, Telemetry
 from gaitlab.errors import ConfigError, LinkFaultError, RobotError
 from gaitlab.events import Kind, Outcome, Stage, TrialEvent, robot_index
-from gaitlab.recording.messages import as_recorded
 
 #: told of an attempt's encoder samples while its trial runs: (the attempt's event, t, counts)
 LiveSamples = Callable[[TrialEvent, np.ndarray, np.ndarray], None]
@@ -100,7 +99,7 @@ class TrialExecutor:
             table = self._rounded(self._render(policy))
         except _Closed:
             return []
-        what = "refused: outside" if self.settings.limits == "refuse" else "clipped to"
+        what = "outside" if self.settings.limits == "refuse" else "clipped to"
         limits = self.robot.joint_limits()
         notes = []
         for column, joint in enumerate(table.joints):
@@ -186,6 +185,8 @@ class TrialExecutor:
         problem = telemetry_problem(telemetry, table)
         if problem:
             raise self._fault(Stage.ROBOT, "robot", f"returned telemetry that {problem}")
+        from gaitlab.recording.messages import as_recorded  # here: the quick commands import no MCAP
+
         return as_recorded(telemetry)   # scored and checked as the record (and so a replay) holds it
 
     def _score(self, telemetry: Telemetry) -> Score:

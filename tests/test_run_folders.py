@@ -108,7 +108,8 @@ def _killed_before_its_record(outside: Path, folder: str) -> Path:
         shutil.rmtree(outside / folder, ignore_errors=True)
         proc = start_gaitlab(*SHORT, "seed=6", f"hydra.run.dir={folder}", cwd=outside)
         deadline = time.monotonic() + 60
-        while not (outside / folder / ".hydra" / "overrides.yaml").exists() and time.monotonic() < deadline:
+        saved = outside / folder / ".hydra" / "overrides.yaml"
+        while not (saved.exists() and saved.stat().st_size) and time.monotonic() < deadline:
             time.sleep(0.002)
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=30)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitlab.contracts import Protocol
-from gaitlab.events import Kind, Outcome, Stage
+from gaitlab.events import Action, Kind, Outcome, Stage
 from gaitlab.plugins.fitness.encoder import Encoder
 from gaitlab.plugins.gaits.interpolated import Interp3
 from gaitlab.plugins.robots.pymunk import PymunkRobot
@@ -80,7 +80,7 @@ def test_clipped_names_each_joint_the_limits_change_without_playing():
     inside = run.clipped(np.full(run.gait.dimension, 0.5))  # mid-range angles: inside every limit
     assert inside == []
     refusing = executor(PymunkRobot(PymunkRobot.Config(noise=False)), limits="refuse")
-    assert "refused: outside [49, 180] deg" in refusing.clipped(np.zeros(run.gait.dimension))[0]
+    assert refusing.clipped(np.zeros(run.gait.dimension))[0].endswith("30 of 30 steps outside [49, 180] deg")
 
 
 def test_the_end_of_run_summary_says_where_the_limits_change_the_recommended_table(tmp_path):
@@ -94,3 +94,28 @@ def test_the_end_of_run_summary_says_where_the_limits_change_the_recommended_tab
     run.robot.joint_limits = lambda: {"left.1": (89.0, 91.0)}  # narrower than any table the gait renders
     text = summary_text(run.execute())
     assert "the robot plays it within its joint limits: left.1 " in text and "clipped to [89, 91] deg" in text
+
+
+def test_a_pick_that_was_never_measured_is_not_the_recommendation(tmp_path):
+    """A refused table told its penalty (0) beats every measured value of a poor run; the
+    optimiser's "best observed" is then a table the robot never played, so the run recommends
+    its best measured trial and keeps the optimiser's pick beside it."""
+    from gaitlab import runner
+    from gaitlab.console import summary_text
+    from gaitlab.recording import read_record
+    from gaitlab.registry import Registry
+    from test_outcomes import compose_run
+
+    cfg = compose_run("protocol.cycles=1", "protocol.rest_s=0", "live=false", "optimiser=hillclimb", "budget=15",
+                      "seed=1", "limits=refuse", "gait.low_deg=40")
+    summary = runner.Run(runner.plan(cfg, Registry.load()), tmp_path / "run").execute()
+    record = read_record(tmp_path / "run" / "trials.mcap")
+    events = [t.event for t in record.trials]
+    measured = [e for e in events if e.measured and e.action is Action.TELL]
+    refused = [e for e in events if e.outcome is Outcome.REFUSED]
+    assert refused and measured and max(e.fitness for e in measured) < min(e.told for e in refused)
+    best = max(measured, key=lambda e: e.fitness)
+    assert record.recommendation.policy == best.policy and summary.recommendation.policy.tolist() == best.policy
+    assert record.recommendation.optimiser_pick["policy"] in [e.policy for e in refused]
+    assert f"recommended policy (best measured trial, #{best.number}: the optimiser's pick was refused" \
+        in summary_text(summary)
