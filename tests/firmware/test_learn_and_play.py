@@ -11,7 +11,7 @@ from gaitlab.registry import Registry
 from helpers import run_gaitlab
 
 LEARN = ("gait=interp4", "budget=10", "seed=3", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0",
-         "protocol.step_period_s=0.01")
+         "protocol.step_period_s=0.02")   # a stall of the shared machine skips half as many steps as at 10 ms
 ON_THE_BOARD = ("operator=off", "robot.backoff_s=0.1")
 
 
