@@ -448,7 +448,8 @@ def grid_figure(cells: dict[tuple[str, str], list[Loaded]], path: Path) -> Path:
     plt = pyplot()
     optimisers = sorted({o for o, _ in cells})
     gaits = sorted({g for _, g in cells})
-    fig, axes = plt.subplots(len(optimisers), len(gaits), figsize=(4 * len(gaits), 3 * len(optimisers)),
+    # at least 6.5 in wide: one gait's column alone is narrower than the title
+    fig, axes = plt.subplots(len(optimisers), len(gaits), figsize=(max(4 * len(gaits), 6.5), 3 * len(optimisers)),
                              sharex=True, sharey=True, squeeze=False)
     for (row, optimiser), (col, gait) in ((r, c) for r in enumerate(optimisers) for c in enumerate(gaits)):
         ax = axes[row][col]
