@@ -537,15 +537,21 @@ def check_sweep_folders(cfg: Any) -> None:
     sweep = Path(str(cfg.hydra.sweep.dir))
     given = f"hydra.sweep.dir={sweep}"
     _check_folder(sweep, given, "hydra.sweep.dir")
-    if os.path.exists(sweep):
-        if (sweep / "multirun.yaml").exists():
-            raise ConfigError(f"{given} already holds a sweep ({sweep / 'multirun.yaml'}); choose a new "
-                              f"hydra.sweep.dir so its config and records are not overwritten")
-        for num, job in enumerate(_sweep_jobs(cfg)):
-            folder = Path(os.path.join(str(job.hydra.sweep.dir), str(job.hydra.sweep.subdir)))
-            where = f"{given}: job {num}'s folder {folder}"
-            _check_folder(folder, where, "hydra.sweep.dir")
-            _check_unused(folder, str(job.record), job.hydra.output_subdir, where, "hydra.sweep.dir")
+    if (sweep / "multirun.yaml").exists():
+        raise ConfigError(f"{given} already holds a sweep ({sweep / 'multirun.yaml'}); choose a new "
+                          f"hydra.sweep.dir so its config and records are not overwritten")
+    taken: dict[str, int] = {}
+    # every job's folder, the sweep's folder new or not: hydra.sweep.subdir may lead out of it
+    for num, job in enumerate(_sweep_jobs(cfg)):
+        # as the OS will resolve it once Hydra has made the sweep's folder (sweep/../run is run)
+        folder = Path(os.path.normpath(os.path.join(str(job.hydra.sweep.dir), str(job.hydra.sweep.subdir))))
+        where = f"{given}: job {num}'s folder {folder}"
+        same = taken.setdefault(os.path.abspath(folder), num)
+        if same != num:
+            raise ConfigError(f"{given}: jobs {same} and {num} would both write into {folder}; give each job a "
+                              f"folder of its own, e.g. hydra.sweep.subdir='${{hydra.job.num}}' (the default)")
+        _check_folder(folder, where, "hydra.sweep.dir")
+        _check_unused(folder, str(job.record), job.hydra.output_subdir, where, "hydra.sweep.dir")
     _check_writable(sweep, given, "hydra.sweep.dir")
 
 

@@ -153,6 +153,23 @@ def test_a_sweep_folder_and_its_job_folders_are_left_untouched(outside):
     assert snapshot(outside / "sweep") == before
 
 
+def test_a_sweep_whose_jobs_would_share_a_folder_is_refused_before_any_job(outside):
+    line = refusal(run_gaitlab("-m", "seed=0,1", *SHORT, "hydra.sweep.dir=sweep", "hydra.sweep.subdir=x", cwd=outside))
+    assert "hydra.sweep.dir=sweep: jobs 0 and 1 would both write into" in line and "hydra.job.num" in line
+    assert not (outside / "sweep").exists()
+
+
+@pytest.mark.parametrize("subdir", ["../run", "ABSOLUTE"])
+def test_a_new_sweep_whose_job_folder_is_a_run_elsewhere_leaves_it_untouched(outside, subdir):
+    assert run_gaitlab(*SHORT, "hydra.run.dir=run", cwd=outside).code == 0
+    before = snapshot(outside / "run")
+    subdir = str(outside / "run") if subdir == "ABSOLUTE" else subdir
+    line = refusal(run_gaitlab("-m", "seed=7", *SHORT, "hydra.sweep.dir=new", f"hydra.sweep.subdir={subdir}",
+                               cwd=outside))
+    assert "job 0's folder" in line and "already holds a run" in line
+    assert snapshot(outside / "run") == before and not (outside / "new").exists()
+
+
 def test_new_job_folders_in_an_existing_folder_run(outside):
     (outside / "sweep").mkdir()
     result = run_gaitlab("-m", "seed=0,1", *SHORT, "hydra.sweep.dir=sweep", "hydra.sweep.subdir=seed${seed}",
