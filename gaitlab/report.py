@@ -54,7 +54,7 @@ from gaitlab.figures import pyplot, save
 from gaitlab.recording import Record
 from gaitlab.registry import Registry
 from gaitlab.resume import load_run
-from gaitlab.runfolder import DEFAULT_RECORD, find_record
+from gaitlab.runfolder import DEFAULT_RECORD, find_record, record_name, run_records
 from gaitlab.runner import Plugins, Run
 from gaitlab.summary import best_told
 
@@ -86,10 +86,11 @@ def main(argv: list[str]) -> int:
         print(f"report: {map_report(path, out)}")
         return 0
     registry = Registry.load()
-    single = (path / DEFAULT_RECORD).is_file() or path.is_file()
-    if not single and not any(path.glob(f"*/{DEFAULT_RECORD}")):
-        raise ConfigError(f"{path} holds no run ({DEFAULT_RECORD}) and no job folders with one; "
-                          f"give a run folder or a multirun folder")
+    records = run_records(path) if path.is_dir() or path.is_file() else []
+    single = path.is_file() or records == [path / record_name(path)]
+    if not records:
+        raise ConfigError(f"{path} holds no run ({record_name(path) if path.is_dir() else DEFAULT_RECORD}) and "
+                          f"no job folders with one; give a run folder or a multirun folder")
     _prepare(out, args.force)
     written = run_report(path, out, registry, gif=not args.no_gif) if single else \
         multirun_report(path, out, registry, args.repeats)
@@ -422,10 +423,10 @@ def _flagged_table(events: list[TrialEvent]) -> list[str]:
 
 def multirun_report(folder: Path, out: Path, registry: Registry, repeats: int = JUDGE_REPEATS) -> Path:
     """The optimiser x gait grid and the true-fitness table of a sweep; returns the Markdown file."""
-    paths = sorted(folder.glob(f"*/{DEFAULT_RECORD}"))
+    paths = run_records(folder)
     jobs = []
     for k, path in enumerate(paths, 1):
-        _say(f"reading job {k}/{len(paths)}: {path.parent.name}")
+        _say(f"reading job {k}/{len(paths)}: {_job_name(path, folder)}")
         jobs.append(load(path.parent, registry))
     cells: dict[tuple[str, str], list[Loaded]] = defaultdict(list)
     for job in jobs:
@@ -437,8 +438,9 @@ def multirun_report(folder: Path, out: Path, registry: Registry, repeats: int = 
         truth[cell] = []
         for job in members:
             done += 1
-            _say(f"judging job {done}/{len(jobs)}: {job.path.parent.name} ({cell[0]} x {cell[1]})")
-            truth[cell].append(true_fitness(job, out, registry, repeats))
+            name = _job_name(job.path, folder)
+            _say(f"judging job {done}/{len(jobs)}: {name} ({cell[0]} x {cell[1]})")
+            truth[cell].append(true_fitness(job, out, registry, repeats, name))
     markdown = out / "report.md"
     markdown.write_text(multirun_markdown(folder, cells, truth, grid))
     return markdown
@@ -476,7 +478,13 @@ def _band(ax: Any, members: list[Loaded]) -> None:
     ax.plot(trials, median, lw=2, label="median best so far")
 
 
-def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDGE_REPEATS) -> tuple[float, str]:
+def _job_name(record: Path, sweep: Path) -> str:
+    """A job's folder as the sweep names it: its path below the sweep's folder (``3``, ``osc/s1``)."""
+    return record.parent.relative_to(sweep).as_posix()
+
+
+def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDGE_REPEATS,
+                 name: str = "") -> tuple[float, str]:
     """The recommendation's mean fitness over ``repeats`` trials in the judge's worlds on the job's
     own simulator (once when it has no noise); on hardware, the optimiser's estimate. And how."""
     rec = job.record.recommendation
@@ -490,7 +498,7 @@ def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDG
     cfg = composition.config_from_yaml(job.record.config_yaml, registry,
                                        ([f"seed={JUDGE_SEED}"] if noisy else []) + NO_PRIOR)
     plan = composition.plan(cfg, registry)
-    folder = out / "truth" / job.path.parent.name
+    folder = out / "truth" / (name or job.path.parent.name)
     played = Run(plan, folder).play(np.asarray(rec.policy, dtype=float), repeats if noisy else 1,
                                     {"source": str(job.path)})
     values = [m.event.fitness for m in played if m.event.outcome is Outcome.OK]

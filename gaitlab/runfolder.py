@@ -61,6 +61,32 @@ def _started_with(run: Path) -> str:
     return " ".join(["gaitlab", *kept, f"hydra.run.dir={run}"])
 
 
+def run_records(folder: Path, depth: int = 4) -> list[Path]:
+    """The records under ``folder``: its own (a run folder, or a record given itself), else each
+    job's of a sweep, however deep ``hydra.sweep.subdir`` put them, each by the name its run's
+    config gives (``record=``). A job folder is one with a record and Hydra's ``.hydra/`` (or
+    any record folder just below ``folder``); nothing below a job folder is another job (its
+    plays, its report's judge runs)."""
+    if folder.is_file():
+        return [folder]
+    if (folder / record_name(folder)).is_file():
+        return [folder / record_name(folder)]
+    found: list[Path] = []
+
+    def walk(at: Path, level: int) -> None:
+        for child in sorted(at.iterdir()) if at.is_dir() else []:
+            if not child.is_dir() or child.is_symlink() or child.name.startswith("."):
+                continue
+            record = child / record_name(child)
+            if record.is_file() and (level == 1 or (child / ".hydra").is_dir()):
+                found.append(record)
+            elif level < depth:
+                walk(child, level + 1)
+
+    walk(folder, 1)
+    return found
+
+
 def record_name(folder: Path) -> str:
     """The record's file name, from the run's saved Hydra config (``record=...``) if it set one."""
     saved = folder / ".hydra" / "config.yaml"

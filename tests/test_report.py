@@ -68,6 +68,23 @@ def test_multirun_report_has_the_grid_and_a_true_fitness_row_per_cell(outside):
         assert len(mine) == 2 and f"| {np.median(mine):.1f} [" in row
 
 
+def test_a_sweep_with_nested_job_folders_and_its_own_record_name_is_reported_and_served(outside):
+    from gaitlab.web.follow import Followed
+
+    sweep = run_gaitlab("-m", "gait=interp3,osc", "budget=2", *SHORT, "live=false", "record=other.mcap",
+                        "hydra.sweep.dir=nested", "hydra.sweep.subdir=${hydra:runtime.choices.gait}/job", cwd=outside)
+    assert sweep.code == 0, sweep.stderr
+    records = sorted((outside / "nested").glob("*/job/other.mcap"))
+    assert len(records) == 2
+    assert sorted(Followed(outside / "nested").records()) == records   # what `gaitlab serve` follows
+    result = run_gaitlab("report", "nested", "--repeats", "1", cwd=outside)
+    assert result.code == 0, result.stderr
+    assert "judging job 2/2: osc/job" in result.stderr
+    assert len(list((outside / "nested" / "report" / "truth").glob("*/job/*.mcap"))) == 2   # a judge run each
+    single = run_gaitlab("report", str(records[0].parent), "--no-gif", cwd=outside)   # a job alone, by its record= name
+    assert single.code == 0, single.stderr
+
+
 def _cell(record_path):
     """(optimiser, gait) of a job, from its record's composed config."""
     config = yaml.safe_load(read_record(record_path).metadata["config"]["yaml"])

@@ -18,7 +18,7 @@ from typing import Any
 
 from gaitlab.errors import CommandParser, ConfigError, GaitlabError
 from gaitlab.recording import Record, read_record
-from gaitlab.runfolder import DEFAULT_RECORD, find_record
+from gaitlab.runfolder import DEFAULT_RECORD, run_records
 from gaitlab.web.state import JobState
 
 LOG = logging.getLogger("gaitlab")
@@ -38,9 +38,7 @@ class Followed:
         self.page: Any = None
 
     def records(self) -> list[Path]:
-        if self.folder.is_file() or (self.folder / DEFAULT_RECORD).is_file():
-            return [find_record(self.folder)]
-        return sorted(self.folder.glob(f"*/{DEFAULT_RECORD}"))
+        return run_records(self.folder)
 
     def refresh(self) -> None:
         """Read again every record that changed since it was last read (at most every REREAD_S)."""
