@@ -204,8 +204,11 @@ def _finished(summary: RunSummary) -> int:
 
 @contextlib.contextmanager
 def _run_log(run: Path) -> Iterator[None]:
-    """The run folder's ``gaitlab.log`` takes this process's log lines (Hydra does it for new runs)."""
-    folder = run if run.is_dir() else run.parent
+    """The run folder's ``gaitlab.log`` takes this process's log lines (Hydra does it for new runs).
+    A path that holds no run is refused here, before any log is made beside it."""
+    from gaitlab.runfolder import find_record
+
+    folder = find_record(run).parent
     handler = None
     if folder.is_dir() and os.access(folder, os.W_OK):
         handler = logging.FileHandler(folder / "gaitlab.log")
@@ -409,11 +412,29 @@ def _joined_priors(argv: list[str]) -> list[str]:
     return joined
 
 
+#: Hydra's flags that each make it do one thing instead of running: only one may be given
+_MODE_FLAGS = {"--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info",
+               "--shell-completion": "--shell-completion", "-sc": "--shell-completion",
+               **{flag: "-m" for flag in _MULTIRUN_FLAGS}}
+
+
+def _check_one_mode(argv: list[str]) -> None:
+    """Hydra runs, sweeps (-m), prints a config (--cfg) or its info, one at a time; asked two, it
+    raises a bare ValueError, so say it here in one line."""
+    given = {_MODE_FLAGS[a] for a in argv if a in _MODE_FLAGS}
+    modes = [m for m in ("-m", "--cfg", "--info", "--shell-completion") if m in given]
+    if len(modes) > 1:
+        example = ("print one job's config with its values instead, e.g. `gaitlab --cfg job gait=osc seed=1`"
+                   if "-m" in modes and "--cfg" in modes else f"give {modes[0]} or {modes[1]}")
+        raise ConfigError(f"{' and '.join(modes)} cannot go together (Hydra does one of them at a time); {example}")
+
+
 def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) -> int:
     """A Hydra job per composed config: a run (``_task``) unless ``job`` says otherwise."""
     from gaitlab.registry import Registry
 
     argv = _joined_priors(argv)
+    _check_one_mode(argv)
     registry = Registry.load()
     registry.warn_failures()
     checked = not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv)

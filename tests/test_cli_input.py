@@ -116,3 +116,9 @@ def test_a_value_of_the_wrong_type_says_what_the_setting_takes(outside, args, ex
     line = assert_refused_before_any_trial(outside, *args)
     assert expected in line
     assert "ListConfig" not in line and "full_key" not in line
+
+
+@pytest.mark.parametrize("args", [("-m", "gait=interp3,osc", "--cfg", "job"), ("gait=interp3", "--cfg", "job", "-m")])
+def test_a_sweep_and_a_printed_config_at_once_is_one_line(outside, args):
+    line = assert_refused_before_any_trial(outside, *args)
+    assert "-m and --cfg cannot go together" in line and "`gaitlab --cfg job gait=osc seed=1`" in line

@@ -140,6 +140,9 @@ def test_resume_of_a_folder_without_a_record_is_one_line(outside):
     (outside / "empty").mkdir()
     result = run_gaitlab("resume", "empty", cwd=outside)
     assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and "holds no trials.mcap" in result.stderr
+    missing = run_gaitlab("resume", "empty/nothere", cwd=outside)
+    assert missing.code == 2 and "is neither a run folder nor a record" in missing.stderr
+    assert list((outside / "empty").iterdir()) == []   # refused before anything was written: no gaitlab.log
     shutil.rmtree(outside / "empty")
 
 
