@@ -392,6 +392,8 @@ def _swept_keys(overrides: list[str]) -> list[str]:
 def _job_label(hydra_cfg) -> str:  # type: ignore[no-untyped-def]
     """A sweep job's label: its number and the values of the keys the sweep varies."""
     swept = set(filter(None, os.environ.get(SWEPT_ENV, "").split(",")))
+    params = hydra_cfg.sweeper.get("params") or {}   # what an experiment preset sweeps
+    swept |= set(_swept_keys([f"{key}={value}" for key, value in params.items()]))
     varied = [o for o in hydra_cfg.overrides.task if o.partition("=")[0].lstrip("+~") in swept]
     return f"#{hydra_cfg.job.num}" + (f" {','.join(varied)}" if varied else "")
 

@@ -51,3 +51,13 @@ def test_a_sweeps_lines_name_their_job_and_the_sweep_ends_with_the_report_comman
     lines = result.stdout.splitlines()
     assert [line.split("] ")[0] for line in lines if "trial 2/2" in line] == ["[#0 seed=0", "[#1 seed=1"]
     assert lines[-1].startswith("gaitlab: the sweep's records are in sweep; `gaitlab report sweep`")
+
+
+def test_the_lines_of_a_preset_sweep_name_what_the_preset_sweeps(outside):
+    result = run_gaitlab("-m", "experiment=flat_surface", "hydra.sweeper.params.optimiser='hillclimb,genetic'",
+                         "hydra.sweeper.params.gait=interp3", "hydra.sweeper.params.seed=0", "budget=1",
+                         "protocol.cycles=1", "protocol.rest_s=0", "live=true", "hydra/launcher=basic",
+                         "hydra.sweep.dir=preset", cwd=outside)
+    assert result.code == 0, result.stderr
+    labels = [line.split("] ")[0] for line in result.stdout.splitlines() if "trial 1/1" in line]
+    assert labels == ["[#0 optimiser=hillclimb", "[#1 optimiser=genetic"]
