@@ -148,8 +148,9 @@ class Console(Operator):
         word = line.partition(" ")[0]
         if word not in ("", "i", "n", "p", "r", "q"):
             return f"unknown action {line!r}"
-        current = self.reviewing if word == "i" else (self.waiting if line == "" else "")
-        if word in ("", "i") and for_label != current:
+        # a note goes to the attempt in review, else to the one waiting (as the page addresses it)
+        current = {"i": self.reviewing, "": self.waiting, "n": self.reviewing or self.waiting}.get(word, "")
+        if word in ("", "i", "n") and for_label != current:
             return _stale_reason(line, for_label, current)
         self.say(f"[page] {line or 'Enter'} (for {for_label or '-'})")
         self._lines.put((line, for_label))

@@ -182,6 +182,9 @@ def test_a_page_line_for_another_attempt_is_refused_and_changes_nothing():
     assert "refused" in ops.submit("", "trial 1/4")            # nothing is waiting yet
     ops.waiting = "trial 2/4"
     assert ops.submit("", "trial 1/4").startswith("ready for trial 1/4 refused")
+    # a note is refused at once too, not queued and dropped when read (the page would clear its text)
+    assert ops.submit("n stale note", "trial 1").startswith("'n stale note' for trial 1 refused: trial 2/4 is")
+    assert ops.submit("n", "") != ""
     ops.waiting = ""
     ops._lines.put(("", "trial 1/4"))                        # stale by the time it is read
     ops._lines.put(("n cable caught", "trial 2/4"))
