@@ -147,6 +147,9 @@ class Run:
         self.executor.live = _guarded(samples) if samples else None  # a hook may be false: nobody watches
         self.pace = Pace(self.settings.budget_minutes)
         self.trials: list[Measured] = []
+        #: every event the record held when this process took the run over (a resume's: closed
+        #: trials, their earlier attempts, kept re-tests), in the record's order; empty for a new run
+        self.recorded: list[Measured] = []
         self.retester = Retester(self)
         #: attempts still to come, the one in progress included: a run's trials and re-tests,
         #: or (set by play) the repeats left
@@ -186,6 +189,7 @@ class Run:
         record ``reopen()`` makes."""
         self.catch_up([events[i] for i in cont.told])
         self._earlier = [events[i].event for i in cont.earlier]
+        self.recorded = [Measured(events[i].event, events[i].telemetry) for i in cont.keep]
         self.retester.done = cont.retests_kept
         return self._go(reopen, cont.retest_first)
 

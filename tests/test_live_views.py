@@ -73,3 +73,31 @@ def test_asking_an_optimiser_for_its_recommendation_after_every_tell_changes_non
             if recommending:
                 optimiser.recommend()
     assert np.array_equal(np.array(asks[False]), np.array(asks[True]))
+
+
+def test_a_resumed_runs_page_starts_with_every_recorded_attempt(outside: Path):
+    """The page of a resumed run shows what its record holds: the trials and the attempts its
+    outcome rules ran again (with their robot time), not the closed trials alone."""
+    from gaitlab.operator import Operator
+    from gaitlab.recording import read_record
+    from gaitlab.resume import resume
+    from gaitlab.web.live import LiveJob
+    from gaitlab.web.server import Page
+
+    rules = ("exploits.threshold=0.0001", "outcomes.suspect.penalty=-5", "outcomes.suspect.retries=1")
+    first = run_gaitlab("budget=3", "seed=4", "optimiser=hillclimb", "gait=osc", "protocol.cycles=1",
+                        "protocol.rest_s=0", *rules, "hydra.run.dir=run", cwd=outside)
+    assert first.code == 0, first.stderr
+    recorded = read_record(outside / "run" / "trials.mcap")
+    assert len(recorded.attempts) > 0    # the rules ran some attempts again
+    job = LiveJob(Page("127.0.0.1", 0), "", "run", Operator())
+    shown: list[dict] = []
+
+    def watch(run, measured):  # type: ignore[no-untyped-def]
+        job.watch(run, measured)
+        if measured is None:   # as the run starts, before any new attempt
+            shown.append(job.state.snapshot())
+
+    resume(outside / "run", Registry.load(), ["budget=4"], watch=watch)
+    assert len(shown[0]["rows"]) == len(recorded.events)
+    assert shown[0]["robot_minutes"] == pytest.approx(sum(e.event.robot_s for e in recorded.events) / 60.0)

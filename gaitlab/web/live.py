@@ -121,7 +121,7 @@ class LiveJob:
         if measured is None:
             names = {kind: choice.info.name for kind, choice in run.plan.choices.items()}
             self.state.begin(run.plan.budget, names, {p.name: p.unit for p in run.gait.parameters})
-            self.state.replace([(m.event, m.telemetry) for m in run.trials])
+            self.state.replace([(m.event, m.telemetry) for m in run.recorded])   # every attempt, not only trials
         else:
             self.state.add(measured.event, measured.telemetry)
         status = run.status()
