@@ -188,6 +188,9 @@ class Run:
         the optimiser is told the recorded trials (each ask checked), then the loop goes on in the
         record ``reopen()`` makes."""
         self.catch_up([events[i] for i in cont.told])
+        # the run's clock starts now: re-asking the recorded trials (a GP's fits, for bayes) is not
+        # robot time, and within budget_minutes it could leave none for a new trial
+        self.pace = Pace(self.settings.budget_minutes)
         self._earlier = [events[i].event for i in cont.earlier]
         self.recorded = [Measured(events[i].event, events[i].telemetry) for i in cont.keep]
         self.retester.done = cont.retests_kept

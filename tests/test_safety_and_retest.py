@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -53,6 +55,19 @@ def test_budget_minutes_stops_starting_trials_and_still_recommends(tmp_path):
     assert 1 <= len(record.trials) < 1000 and summary.elapsed_s < 5.0
     assert record.recommendation.stopped == "budget_minutes=0.02 reached"
     assert 0.0 <= run.eta_s() <= 1.2
+
+
+def test_a_resume_within_budget_minutes_is_not_charged_for_re_asking_the_recorded_trials(tmp_path, monkeypatch):
+    make(tmp_path, "budget=2").execute()
+    slow = runner.Run.catch_up
+
+    def catch_up(self, closed):  # type: ignore[no-untyped-def]
+        slow(self, closed)
+        time.sleep(1.5)   # as a model's fits for a long record take: past the whole 1.2 s allowed
+
+    monkeypatch.setattr(runner.Run, "catch_up", catch_up)
+    summary = resume(tmp_path, REGISTRY, ["budget=1000", "budget_minutes=0.02"])
+    assert len(summary.trials) > 2 and summary.stopped == "budget_minutes=0.02 reached"
 
 
 def test_retest_reruns_the_top_policies_untold_and_reports_mean_and_spread(tmp_path):
