@@ -89,12 +89,20 @@ def _continuation(path: Path, record: Record, plan: RunPlan) -> Continuation:
         raise ConfigError(f"{path.parent}: {exc} (gaitlab resume {path.parent} budget=N)") from None
 
 
+#: the ``gaitlab`` metadata a resume writes afresh (the rest stays as the run first recorded it)
+RESUMED_FACTS = ("budget", "samples", "format")
+
+
 def _metadata(record: Record, fresh: dict[str, dict[str, str]], plan: RunPlan, cont: Continuation,
               overrides: Sequence[str]) -> dict[str, dict[str, str]]:
     """The continued record's metadata: as recorded (a damaged record as this run would write it),
     with the config now in effect and this resume added to the history."""
     metadata = {**fresh, **{name: dict(data) for name, data in record.metadata.items() if name != RESUME_METADATA}}
     metadata["config"] = {"yaml": plan.config_yaml}
+    # what the resumed run decides: its budget, whether it writes samples (the writer reads this),
+    # and the format it writes (a first-format record is continued in the current one)
+    metadata["gaitlab"] = {**metadata.get("gaitlab", {}),
+                           **{k: fresh["gaitlab"][k] for k in RESUMED_FACTS if k in fresh.get("gaitlab", {})}}
     history = json.loads(record.metadata.get(RESUME_METADATA, {}).get("history", "[]"))
     history.append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "kept_trials": cont.trials,
                     "overrides": list(overrides), "gaitlab": gaitlab.__version__, "problem": record.problem,

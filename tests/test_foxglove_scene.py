@@ -99,3 +99,26 @@ def test_a_runs_record_draws_the_legs_in_its_scene(tmp_path):
     legs = [s for s in scenes if s["entities"][0]["id"] == "legs"]
     assert legs and all(len(s["entities"][0]["lines"]) == 2 for s in legs)
     assert built(messages.SceneUpdate, legs[0]).encode()
+
+
+@pytest.mark.parametrize("before, after", [("off", "on"), ("on", "off")])
+def test_a_resume_writes_samples_as_its_own_setting_says(tmp_path, before, after):
+    """foxglove.samples of the resumed run decides (for the trials it copies too: samples are made
+    from each trial's telemetry), and the metadata says so."""
+    import json
+
+    from mcap.reader import make_reader
+
+    from gaitlab import runner
+    from gaitlab.resume import resume
+    from test_outcomes import FAST, compose_run
+
+    cfg = compose_run(*FAST, "optimiser=random", "budget=1", f"foxglove.samples={before}")
+    runner.Run(runner.plan(cfg, Registry.load()), tmp_path).execute()
+    resume(tmp_path, Registry.load(), ["budget=2", f"foxglove.samples={after}"])
+    with open(tmp_path / "trials.mcap", "rb") as f:
+        reader = make_reader(f)
+        numbers = {json.loads(m.data)["of"]["number"] for _, _, m in reader.iter_messages(topics=["/encoder/sample"])}
+        facts = {r.name: r.metadata for r in reader.iter_metadata()}["gaitlab"]
+    assert numbers == ({1, 2} if after == "on" else set())
+    assert json.loads(facts["samples"]) is (after == "on") and facts["budget"] == "2"
