@@ -34,12 +34,13 @@ to replace an earlier one unless given ``--force``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import shutil
 import sys
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,8 @@ from gaitlab.figures import pyplot, save
 from gaitlab.recording import Record
 from gaitlab.registry import Registry
 from gaitlab.resume import load_run
-from gaitlab.runfolder import DEFAULT_RECORD, find_record, record_name, run_records
+from gaitlab.runfolder import (DEFAULT_RECORD, LOCK_NAME, FolderBusyError, command_line, find_record, holder,
+                               locked, record_name, run_records)
 from gaitlab.runner import Plugins, Run
 from gaitlab.summary import best_told
 
@@ -80,10 +82,11 @@ def main(argv: list[str]) -> int:
     from gaitlab.repertoire.build import is_map_folder
 
     if is_map_folder(path):
-        _prepare(out, args.force)
         from gaitlab.repertoire.heatmap import map_report
 
-        print(f"report: {map_report(path, out)}")
+        with _writing(out, args.force):
+            written = map_report(path, out)
+        print(f"report: {written}")
         return 0
     registry = Registry.load()
     records = run_records(path) if path.is_dir() or path.is_file() else []
@@ -91,11 +94,30 @@ def main(argv: list[str]) -> int:
     if not records:
         raise ConfigError(f"{path} holds no run ({record_name(path) if path.is_dir() else DEFAULT_RECORD}) and "
                           f"no job folders with one; give a run folder or a multirun folder")
-    _prepare(out, args.force)
-    written = run_report(path, out, registry, gif=not args.no_gif) if single else \
-        multirun_report(path, out, registry, args.repeats)
+    with _writing(out, args.force):
+        written = run_report(path, out, registry, gif=not args.no_gif) if single else \
+            multirun_report(path, out, registry, args.repeats)
     print(f"report: {written}")
     return 0
+
+
+@contextlib.contextmanager
+def _writing(out: Path, force: bool) -> Iterator[None]:
+    """The report folder, prepared and held by this process while the report is written (a second
+    report into it is refused, naming this one); a report that fails leaves no empty folder."""
+    busy = holder(out) if out.is_dir() else None
+    if busy is not None:
+        raise FolderBusyError(f"{out} is being written by {busy}; wait for it to finish, or give --out DIR")
+    made = not out.exists()
+    _prepare(out, force)
+    try:
+        with locked(out, command_line()):
+            yield
+    except BaseException:
+        if made:
+            with contextlib.suppress(OSError):
+                out.rmdir()   # only if the report wrote nothing
+        raise
 
 
 def _positive(text: str) -> int:
@@ -114,7 +136,7 @@ def _prepare(out: Path, force: bool) -> None:
     folder that holds anything else (a run's record above all)."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} is a file; give a folder for the report")
-    if out.is_dir() and any(out.iterdir()):
+    if out.is_dir() and any(e.name != LOCK_NAME for e in out.iterdir()):
         foreign = _not_of_a_report(out)
         if foreign is not None:
             raise ConfigError(f"--out {out} holds {foreign.name}, which no report writes, so it is not an earlier "
@@ -130,7 +152,7 @@ def _prepare(out: Path, force: bool) -> None:
 
 def _not_of_a_report(folder: Path) -> Path | None:
     """An entry of ``folder`` that a report does not write, a record first (None: it is a report's)."""
-    entries = sorted(folder.iterdir())
+    entries = [e for e in sorted(folder.iterdir()) if e.name != LOCK_NAME]   # a killed report's lock
     if (folder / "report.md").is_file():
         entries = [e for e in entries if e.is_symlink() or not (
             e.name in REPORT_FOLDERS if e.is_dir() else e.suffix in REPORT_SUFFIXES)]

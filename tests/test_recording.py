@@ -255,6 +255,24 @@ def test_a_string_policy_is_a_one_line_error(tmp_path):
         read_record(path)
 
 
+def test_a_record_of_the_first_format_replays_reports_and_resumes_in_the_current_one(outside):
+    """Its config names the settings of the detector the model replaced: left out, as documented."""
+    from helpers import run_gaitlab
+
+    (outside / "old").mkdir()
+    (outside / "old" / "trials.mcap").write_bytes((DATA / "record-format1.mcap").read_bytes())
+    replayed = run_gaitlab("robot=replay", "robot.log=old/trials.mcap", "hydra.run.dir=again", cwd=outside)
+    assert replayed.code == 0, replayed.stderr
+    assert "replay: answers 6 logged, 0 repeat, 0 nearest" in replayed.stdout
+    reported = run_gaitlab("report", "old", "--no-gif", cwd=outside)
+    assert reported.code == 0, reported.stderr
+    resumed = run_gaitlab("resume", "old", "budget=6", cwd=outside)
+    assert resumed.code == 0, resumed.stderr
+    record = read_record(outside / "old" / "trials.mcap")
+    assert record.format == "2" and record.metadata["gaitlab"]["format"] == "2" and len(record.trials) == 6
+    assert [t.event.number for t in record.trials] == [1, 2, 3, 4, 5, 6]
+
+
 def _plain(e: TrialEvent) -> dict:
     from gaitlab.schema import encode
 

@@ -143,6 +143,15 @@ def test_a_run_with_penalised_and_refused_trials_reports_what_was_told(outside):
     assert (outside / "run" / "trials.mcap").read_bytes() == record
     assert (outside / "run" / "report" / "notes.txt").read_text() == "kept"
 
+    # a report being written into the folder: a second is refused, naming the first
+    from gaitlab.runfolder import locked
+
+    (outside / "run" / "report" / "notes.txt").unlink()
+    with locked(outside / "run" / "report", "gaitlab report run"):
+        busy = run_gaitlab("report", "run", "--no-gif", "--force", cwd=outside)
+    assert busy.code == 2 and "run/report is being written by gaitlab process" in busy.stderr, busy.stderr
+    assert (outside / "run" / "report" / "report.md").exists()
+
 
 MUJOCO_SHORT = ("robot=mujoco", "optimiser=random", "budget=2", "protocol.steps=20", "protocol.cycles=1",
                 "protocol.rest_s=0.1", "hydra.run.dir=run")

@@ -18,6 +18,24 @@ from gaitlab.recording.messages import BestObserved, RecommendationMessage, Rete
 from gaitlab.schema import DecodeError, decode
 
 TOPICS = ("/trial", "/attempt", "/retest")
+#: the first format's exploit settings, of the rule-based check the model-based detector replaced
+OLD_EXPLOIT_SETTINGS = ("window_s", "coast_s", "slack_m", "push_factor")
+
+
+def config_yaml(text: str) -> str:
+    """A first-format record's config in today's settings: the old detector's settings left out
+    (a resume, a replay and a report rebuild the run from it; the detector is today's). The text
+    is edited line by line, as written (``exploits:`` then its two-space indented settings), so
+    nothing in it is parsed here."""
+    kept, inside = [], False
+    for line in text.splitlines(keepends=True):
+        if line and not line[0].isspace():
+            inside = line.rstrip() == "exploits:"
+        elif inside and line.strip().partition(":")[0] in OLD_EXPLOIT_SETTINGS and line.startswith("  ") \
+                and not line.startswith("   "):
+            continue
+        kept.append(line)
+    return "".join(kept)
 
 
 def event(topic: str, message: Any) -> TrialEvent:

@@ -80,7 +80,8 @@ class Record:
 
     @property
     def config_yaml(self) -> str:
-        return self.metadata.get("config", {}).get("yaml", "")
+        text = self.metadata.get("config", {}).get("yaml", "")
+        return legacy.config_yaml(text) if self.format == "1" else text
 
 
 def read_record(path: str | os.PathLike[str]) -> Record:
