@@ -57,7 +57,8 @@ class BoardHardware : public gaitlab::Hardware {
   void write_led(int id, bool on) override { digitalWrite(kLedPins[id], on ? HIGH : LOW); }
   bool read_button(int id) override { return digitalRead(kButtonPins[id]) == LOW; }  // active low
   int read_pot() override { return analogRead(kPotPin) >> 4; }                    // 12 bits -> 0-255
-  int32_t read_encoder(int id) override { return static_cast<int32_t>(encoder_[id].getCount()); }
+  // attachFullQuad counts 1600 edges a turn of the 400 P/R encoders; the protocol's counts are pulses
+  int32_t read_encoder(int id) override { return gaitlab::pulses_of_edges(encoder_[id].getCount()); }
   bool read_imu(gaitlab::ImuSample* out) override;
   bool imu_fitted() override { return imu_; }
   const char* board_id() override { return id_; }

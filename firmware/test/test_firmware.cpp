@@ -30,6 +30,19 @@ uint16_t small_table_crc() {
 
 }  // namespace
 
+TEST(Encoders, FullQuadratureEdgesAreReportedAsPulses) {
+  EXPECT_EQ(gaitlab::pulses_of_edges(0), 0);
+  EXPECT_EQ(gaitlab::pulses_of_edges(3), 0);
+  EXPECT_EQ(gaitlab::pulses_of_edges(4), 1);
+  EXPECT_EQ(gaitlab::pulses_of_edges(1600), 400);     // one turn of the 400 P/R wheel encoder
+  EXPECT_EQ(gaitlab::pulses_of_edges(-1), -1);        // floor: back past zero is a pulse back
+  EXPECT_EQ(gaitlab::pulses_of_edges(-4), -1);
+  EXPECT_EQ(gaitlab::pulses_of_edges(-5), -2);
+  EXPECT_EQ(gaitlab::pulses_of_edges(-1600), -400);
+  for (int64_t e = -40; e < 40; ++e)                   // each pulse is 4 edges wide, none lost at zero
+    EXPECT_EQ(gaitlab::pulses_of_edges(e + 4), gaitlab::pulses_of_edges(e) + 1) << e;
+}
+
 TEST(Firmware, BootsIntoTheRestPoseWithTheWatchdogDisarmed) {
   Bench b;
   BoardConfig cfg = default_board_config();

@@ -14,6 +14,13 @@ struct ImuSample {
   int32_t gyro_ddps[3];  // 0.1 deg/s
 };
 
+// Full-quadrature counting (both edges of both channels: no edge is missed) sees 4 edges a
+// pulse; the host, its fitness (the report's alpha is set for 400 pulses a turn) and the
+// simulators count pulses. Floor division, so a wheel that turns back crosses each pulse once.
+inline int32_t pulses_of_edges(int64_t edges) {
+  return static_cast<int32_t>(edges >= 0 ? edges / 4 : -((-edges + 3) / 4));
+}
+
 class Hardware {
  public:
   virtual ~Hardware() {}
@@ -22,7 +29,7 @@ class Hardware {
   virtual void write_led(int id, bool on) = 0;
   virtual bool read_button(int id) = 0;
   virtual int read_pot() = 0;                    // 0-255
-  virtual int32_t read_encoder(int id) = 0;      // raw quadrature count
+  virtual int32_t read_encoder(int id) = 0;      // encoder pulses (400 a wheel turn): see pulses_of_edges
   virtual bool read_imu(ImuSample* out) = 0;     // false when no IMU is fitted
   virtual bool imu_fitted() = 0;
   // This board's identity, as the host files its calibrated limits under: the ESP32's factory
