@@ -72,7 +72,7 @@ def main(argv: list[str]) -> int:
         raise
     console.say(summary_line(played, source, plan))
     console.say(f"record: {run.record_path}")
-    return 0 if any(m.event.outcome is Outcome.OK for m in played) else 2
+    return 0 if measured_any(played) else 2
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -169,13 +169,22 @@ def _table_json(run: Run, policy: np.ndarray, table: Any, period: float) -> dict
 
 
 def summary_line(played: list[Measured], source: str, plan: RunPlan) -> str:
-    """Mean and spread of the measured repetitions' fitness, or why none was measured."""
+    """How many repetitions were measured, the mean and spread of the ok ones' fitness (of the
+    flagged ones when none is ok, and said so), or why none was measured."""
     robot = plan.choices["robot"].info.name
-    ok = np.array([m.event.fitness for m in played if m.event.outcome is Outcome.OK])
+    measured = [m.event for m in played if m.event.measured]
     others = [m.event for m in played if m.event.outcome is not Outcome.OK]
     tail = f"; {len(others)} not ok ({others[0].outcome.value}: {others[0].reason})" if others else ""
-    if not len(ok):
+    if not measured:
         return f"gaitlab: {source} was not played on robot {robot}{tail}"
-    spread = float(ok.std(ddof=1)) if len(ok) > 1 else 0.0
-    return (f"gaitlab: {source} played {len(ok)} times on robot {robot}: fitness mean {ok.mean():.1f}, "
-            f"sd {spread:.1f} (min {ok.min():.1f}, max {ok.max():.1f}){tail}")
+    ok = np.array([e.fitness for e in measured if e.outcome is Outcome.OK])
+    which = "fitness" if len(ok) else "fitness of the flagged ones"
+    values = ok if len(ok) else np.array([e.fitness for e in measured])
+    spread = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+    return (f"gaitlab: {source} played {len(measured)} times on robot {robot}: {which} mean {values.mean():.1f}, "
+            f"sd {spread:.1f} (min {values.min():.1f}, max {values.max():.1f}){tail}")
+
+
+def measured_any(played: list[Measured]) -> bool:
+    """Whether any repetition was measured (a flagged one was: the robot played it)."""
+    return any(m.event.measured for m in played)

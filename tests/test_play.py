@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from helpers import run_gaitlab
+from gaitlab.events import Outcome
 from gaitlab.recording import read_record
 from gaitlab.registry import Registry
 
@@ -84,3 +85,13 @@ def test_a_play_refused_at_connect_leaves_no_empty_play_folder(run_folder, tmp_p
                          cwd=run_folder.parent)
     assert result.code == 2 and "does not exist" in result.stderr, result.stderr
     assert not (run_folder / "play").exists()
+
+
+def test_a_flagged_repetition_was_still_played(run_folder, tmp_path):
+    """A suspect repetition was measured (the robot played it); only a play that measured nothing exits 2."""
+    result = run_gaitlab("play", str(run_folder), "--repeat", "2", "exploits.threshold=0.0001", "--out",
+                         str(tmp_path / "flagged"), cwd=run_folder.parent)
+    plays = read_record(tmp_path / "flagged" / "trials.mcap").plays
+    assert any(p.event.outcome is Outcome.SUSPECT for p in plays)
+    assert result.code == 0, result.stdout + result.stderr
+    assert "played 2 times on robot pymunk" in result.stdout
