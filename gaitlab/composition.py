@@ -734,11 +734,31 @@ def plan(cfg: DictConfig, registry: Registry, recorded_priors: tuple[Any, ...] |
         run.prior = priors.absolute(run.prior)
         cfg = copy.deepcopy(cfg)
         cfg.prior = run.prior   # the record names the runs from anywhere
+    cfg = _absolute_paths(cfg, choices)
     protocol = Protocol(**dataclasses.asdict(run.protocol))
     loaded = recorded_priors if recorded_priors is not None else \
         priors.load(run.prior, choices, registry, lambda text: config_from_yaml(text, registry))
     return RunPlan(choices, protocol, run.budget, run.seed, run.record, run.live,
                    OmegaConf.to_yaml(cfg, resolve=True), run, loaded)
+
+
+def _absolute_paths(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
+    """Each plugin setting declared ``path=True`` that names an existing file or folder, made
+    absolute in the plugin's config and in the config the record keeps (``optimiser.repertoire``,
+    ``robot.log``): a resume or report from another folder finds it."""
+    copied = False
+    for kind, choice in choices.items():
+        for f in dataclasses.fields(choice.config):
+            value = getattr(choice.config, f.name)
+            if not (f.metadata.get("path") and isinstance(value, str) and value and os.path.exists(value)):
+                continue
+            absolute = str(Path(value).expanduser().resolve())
+            if absolute != value:
+                cfg = cfg if copied else copy.deepcopy(cfg)
+                copied = True
+                setattr(choice.config, f.name, absolute)
+                cfg[kind][f.name] = absolute
+    return cfg
 
 
 def _run_config(cfg: DictConfig) -> RunConfig:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import shutil
 import signal
@@ -491,3 +492,18 @@ def test_asking_ite_for_its_recommendation_after_every_tell_changes_none_of_its_
             if recommending:
                 optimiser.recommend()
     assert asks[False] == asks[True]
+
+
+def test_an_ite_run_given_its_map_by_a_relative_path_resumes_and_reports_from_another_folder(tiny_map, outside,
+                                                                                            tmp_path):
+    relative = os.path.relpath(tiny_map, outside)
+    run = run_gaitlab(*ITE, f"optimiser.repertoire={relative}", "budget=2", "optimiser.stop_fraction=0",
+                      "hydra.run.dir=rel", cwd=outside)
+    assert run.code == 0, run.stderr
+    elsewhere = tmp_path / "a" / "b" / "c" / "d"   # a folder from which the relative path names nothing
+    elsewhere.mkdir(parents=True)
+    assert not (elsewhere / relative).exists()
+    resumed = run_gaitlab("resume", str(outside / "rel"), "budget=3", cwd=elsewhere)
+    assert resumed.code == 0, resumed.stderr
+    assert len(read_record(outside / "rel" / "trials.mcap").trials) == 3
+    assert run_gaitlab("report", str(outside / "rel"), "--no-gif", cwd=elsewhere).code == 0

@@ -41,7 +41,7 @@ from gaitlab.settings import setting
 
 @dataclass
 class IteConfig:
-    repertoire: str = setting("", help="the map: a `gaitlab repertoire` run folder or its repertoire.mcap")
+    repertoire: str = setting("", path=True, help="the map: a `gaitlab repertoire` run folder or its repertoire.mcap")
     kappa: float = setting(0.05, low=0.0, high=100.0, help="UCB exploration weight (normalised fitness units)")
     length_scale: float = setting(0.4, low=1e-3, high=100.0, help="Matern 5/2 length scale in the unit descriptor space")
     noise: float = setting(0.0, low=0.0, high=10.0,

@@ -35,7 +35,7 @@ _VERDICT_STAGES = (Stage.MEASURED, Stage.OPERATOR)
 class ReplayConfig:
     """Which log to answer from and when a table counts as one that was logged."""
 
-    log: str = setting("", help="the record (trials.mcap) of the run to replay")
+    log: str = setting("", path=True, help="the record (trials.mcap) of the run to replay")
     match_deg: float = setting(0.01, low=0.0, high=10.0,
                                help="a table within this many degrees (every angle) of a logged one is that table")
 
