@@ -737,7 +737,7 @@ def plan(cfg: DictConfig, registry: Registry, recorded_priors: tuple[Any, ...] |
     cfg = _absolute_paths(cfg, choices)
     protocol = Protocol(**dataclasses.asdict(run.protocol))
     loaded = recorded_priors if recorded_priors is not None else \
-        priors.load(run.prior, choices, registry, lambda text: config_from_yaml(text, registry))
+        priors.load(run.prior, choices, registry, lambda text: config_from_yaml(text, registry), run.protocol)
     return RunPlan(choices, protocol, run.budget, run.seed, run.record, run.live,
                    OmegaConf.to_yaml(cfg, resolve=True), run, loaded)
 

@@ -6,8 +6,8 @@ What the earlier run told its optimiser becomes, for the new one,
 
 * **observations** when the earlier run measured the same thing: the same robot plugin with the
   same settings that decide what a trial measures (:meth:`gaitlab.Robot.world_settings`: a
-  serial robot's port or time-outs do not count, a simulator's ground or damage does) and the
-  same fitness with the same settings;
+  serial robot's port or time-outs do not count, a simulator's ground or damage does), the
+  same fitness with the same settings, and the same trial protocol;
 * **prior knowledge** otherwise (another robot, another simulator, another world or fitness):
   the values are in other units and of another function, so they only shape where to look.
 
@@ -81,13 +81,15 @@ def absolute(setting: str) -> str:
 # ----------------------------------------------------------------------------- reading the runs
 
 
-def load(setting: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig) -> tuple[PriorRun, ...]:
+def load(setting: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig,
+         protocol: Any = None) -> tuple[PriorRun, ...]:
     """Read every run the setting names and check it against this run's plugin ``choices``;
     ``read_config`` rebuilds a record's config (composition's ``config_from_yaml``, which calls this)."""
-    return tuple(_load_one(path, choices, registry, read_config) for path in paths(setting))
+    return tuple(_load_one(path, choices, registry, read_config, protocol) for path in paths(setting))
 
 
-def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig) -> PriorRun:
+def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig,
+              protocol: Any = None) -> PriorRun:
     from gaitlab.recording import read_record
     from gaitlab.runfolder import find_record
 
@@ -104,7 +106,8 @@ def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: R
     if not told:
         raise RecordError(f"prior={given}: {path} has no trial its optimiser was told (a `gaitlab play` record, "
                           f"or a run stopped before its first trial); give a run with told trials")
-    same = _same_world(theirs, choices, registry, read_config)
+    same = _same_world(theirs, choices, registry, read_config) and (
+        protocol is None or _settings(theirs.protocol) == _settings(protocol))   # cycles, steps: what a trial sums
     return PriorRun(given, str(path.resolve()), _robot_label(theirs.robot), same,
                     tuple(tuple(float(x) for x in p) for p, _ in told), tuple(float(v) for _, v in told if v is not None))
 

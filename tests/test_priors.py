@@ -196,6 +196,14 @@ def test_a_run_on_the_same_robot_tells_bayes_the_earlier_trials_and_records_them
     assert all(not np.allclose(t.event.policy, p) for t in record.trials for p in from_scratch)
 
 
+def test_a_run_with_another_trial_protocol_is_prior_knowledge(tmp_path):
+    """Three cycles a trial count about three times the pulses of one: not the same measurement."""
+    _run(tmp_path / "a", "budget=3", "seed=1")
+    _run(tmp_path / "b", "budget=2", "seed=1", "protocol.cycles=2", f"prior={tmp_path / 'a'}")
+    record = read_record(tmp_path / "b" / "trials.mcap")
+    assert [r["same_robot"] for r in json.loads(record.metadata["prior"]["runs"])] == [False]
+
+
 def test_a_simulator_paced_in_real_time_measures_the_same_world():
     from gaitlab.plugins.robots.mujoco import MujocoRobot
     from gaitlab.plugins.robots.pymunk import PymunkRobot
