@@ -514,6 +514,8 @@ class Retester:
         picked = self.candidates(owner.settings.retest.top)
         for candidate in picked:
             for repeat in range(1, owner.settings.retest.repeats + 1):
+                if owner.pace.out_of_time():   # budget_minutes holds for re-tests too
+                    return picked
                 self.done += 1
                 measured = owner._attempt(Kind.RETEST, self.done, 1, np.asarray(candidate.policy),
                                           f"re-test {self.done}")

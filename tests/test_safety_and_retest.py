@@ -139,3 +139,13 @@ def test_the_live_lines_eta_counts_what_is_left_after_the_attempt_shown(tmp_path
     player.play(np.asarray(summary.trials[0].event.policy), 2, {"source": "test"})
     assert [label for label, _ in seen] == ["repeat 1", "repeat 2"]
     assert seen[0][1] > 0.0 and seen[1][1] == 0.0
+
+
+def test_periodic_retests_start_no_attempt_past_budget_minutes(tmp_path):
+    # 1 s attempts (played in real time), 2.4 s allowed: a block of 6 re-tests would run 6 s past it
+    run = make(tmp_path, "budget=1000", "budget_minutes=0.04", "robot.realtime=1", "retest.top=2",
+               "retest.repeats=3", "retest.every=1")
+    summary = run.execute()
+    record = read_record(tmp_path / "trials.mcap")
+    assert record.retests and summary.elapsed_s < 2.4 + 1.0 + 0.5
+    assert record.recommendation.stopped == "budget_minutes=0.04 reached"
