@@ -22,6 +22,7 @@ from pathlib import Path
 from gaitlab.errors import ConfigError, GaitlabError, RecordError
 
 DEFAULT_RECORD = "trials.mcap"
+MAP_RECORD = "repertoire.mcap"   # a map's record (gaitlab.recording.maps writes it): no run's
 LOCK_NAME = ".gaitlab.lock"
 
 
@@ -38,6 +39,9 @@ def find_record(run: str | Path) -> Path:
         raise ConfigError(f"{run} is neither a run folder nor a record; give a run's folder (outputs/DATE/TIME)")
     path = run / record_name(run)
     if not path.is_file():
+        if (run / MAP_RECORD).is_file():   # a `gaitlab repertoire` folder: Hydra's config, a map, no trials
+            raise RecordError(f"{run} is a map ({MAP_RECORD}), not a run; a run adapts from it with "
+                              f"optimiser=ite optimiser.repertoire={run}, and `gaitlab report {run}` draws it")
         if (run / ".hydra").is_dir():   # Hydra wrote the run's config, then the run was stopped: killed, a power cut
             raise RecordError(f"{run} holds no {path.name}: its run stopped before it recorded a trial, so nothing "
                               f"is lost and there is nothing to resume; start it again: {_started_with(run)}")

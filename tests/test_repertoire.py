@@ -507,3 +507,11 @@ def test_an_ite_run_given_its_map_by_a_relative_path_resumes_and_reports_from_an
     assert resumed.code == 0, resumed.stderr
     assert len(read_record(outside / "rel" / "trials.mcap").trials) == 3
     assert run_gaitlab("report", str(outside / "rel"), "--no-gif", cwd=elsewhere).code == 0
+
+
+@pytest.mark.parametrize("args", [("play", "MAP"), ("budget=1", "prior=MAP", "hydra.run.dir=warm")])
+def test_a_map_given_where_a_run_goes_says_what_a_map_is_for(tiny_map, outside, args):
+    result = run_gaitlab(*[a.replace("MAP", str(tiny_map)) for a in args], cwd=outside)
+    assert result.code == 2 and "Traceback" not in result.stderr
+    assert f"{tiny_map} is a map (repertoire.mcap), not a run; a run adapts from it with optimiser=ite" \
+        in result.stderr

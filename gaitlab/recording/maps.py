@@ -29,9 +29,9 @@ from mcap.writer import CompressionType, Writer
 from gaitlab.errors import RecordError
 from gaitlab.recording.scan import Damage, NotMcap, messages, metadata_crc, metadata_intact, walk
 from gaitlab.recording.writer import PROFILE, create, finish, write_error
+from gaitlab.runfolder import MAP_RECORD as MAP_RECORD  # its home: the run folders know a map is not a run
 from gaitlab.schema import DecodeError, decode, doc, encode, json_schema
 
-MAP_RECORD = "repertoire.mcap"
 BATCH_TOPIC, ELITE_TOPIC = "/repertoire/batch", "/repertoire/elite"
 #: the metadata record written after the elites: the map is finished (a file closed early is not)
 DONE_METADATA = "repertoire.done"
