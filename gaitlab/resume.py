@@ -121,7 +121,11 @@ class _Reopen:
     def __call__(self) -> Recorder:
         partial = self.path.with_name(f".{self.path.name}.partial")
         partial.unlink(missing_ok=True)  # left by a crash during an earlier copy; the record is intact
-        recorder = Recorder.into(partial, self.path, self.metadata())
+        try:
+            recorder = Recorder.into(partial, self.path, self.metadata())
+        except BaseException:   # e.g. a full disk: no partial copy is left to fill it further
+            partial.unlink(missing_ok=True)
+            raise
         try:
             for index in self.cont.keep:
                 kept: RecordedEvent = self.record.events[index]

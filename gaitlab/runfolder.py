@@ -141,7 +141,11 @@ def holder(folder: Path) -> str | None:
 
 def _acquire(path: Path, doing: str) -> int:
     while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise RecordError(f"cannot make the lock {path} ({exc.strerror}); free space on its disk or fix its "
+                              f"permissions, then run again (every recorded trial is kept)") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -152,8 +156,9 @@ def _acquire(path: Path, doing: str) -> int:
         if _same_file(fd, path):  # not a file the holder unlinked just before we locked it
             break
         os.close(fd)
-    os.ftruncate(fd, 0)
-    os.write(fd, f"gaitlab process {os.getpid()} ({doing}, since {time.strftime('%H:%M:%S')})".encode())
+    with contextlib.suppress(OSError):   # a full disk: the lock holds all the same, without its note
+        os.ftruncate(fd, 0)
+        os.write(fd, f"gaitlab process {os.getpid()} ({doing}, since {time.strftime('%H:%M:%S')})".encode())
     return fd
 
 

@@ -228,6 +228,12 @@ def test_a_full_disk_keeps_every_trial_before_it_and_resume_goes_on_once_there_i
         assert "is full; every trial before this one is in the record" in one_error_line(result.stderr)
         kept = read_record(disk / "run" / "trials.mcap")
         assert 2 <= len(kept.trials) < 200
+        before = (disk / "run" / "trials.mcap").read_bytes()
+        for _ in range(2):   # resumed while the disk is still full: one line each time, nothing left behind
+            still_full = run_gaitlab("resume", "disk/run", "budget=200", cwd=tmp_path)
+            assert still_full.code == 2 and "Traceback" not in still_full.stderr, still_full.stderr
+            assert not (disk / "run" / ".trials.mcap.partial").exists()
+        assert (disk / "run" / "trials.mcap").read_bytes() == before
         subprocess.run(["mount", "-o", "remount,size=4m", str(disk)], check=True)
         resumed = run_gaitlab("resume", "disk/run", f"budget={len(kept.trials) + 2}", cwd=tmp_path)
         assert resumed.code == 0, resumed.stderr
