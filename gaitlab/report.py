@@ -405,6 +405,16 @@ def _sketch(x: float, y: float, pitch: float, angles: np.ndarray, motion: Motion
     return axle, hip, knee, foot
 
 
+def _finished_note(run: Loaded) -> str:
+    """Whether the record is finished; one that a live process still writes is not 'cut off'."""
+    if run.record.complete:
+        return "yes"
+    writing = holder(run.path.parent)
+    if writing is not None and not run.record.damage:
+        return f"no: it is being written by {writing} (this report shows its trials so far)"
+    return f"no ({run.record.problem})"
+
+
 def run_markdown(run: Loaded, figures: list[Path], walk_note: str = "") -> str:
     best = best_told(run.events)
     rec = run.record.recommendation
@@ -413,7 +423,7 @@ def run_markdown(run: Loaded, figures: list[Path], walk_note: str = "") -> str:
     lines = [f"# gaitlab run: {run.path.parent}", "",
              "| | |", "|---|---|", *(f"| {kind} | {name} |" for kind, name in names.items()),
              f"| seed | {run.plan.seed} |", f"| trials | {len(run.record.trials)} of {run.plan.budget} |",
-             f"| record finished | {'yes' if run.record.complete else 'no (' + run.record.problem + ')'} |",
+             f"| record finished | {_finished_note(run)} |",
              f"| best single trial | {best_line} |", ""]
     if rec is not None:
         lines += [f"## Recommendation ({rec.basis}, estimate {rec.estimate:.1f})", "",

@@ -188,3 +188,19 @@ def test_without_opengl_a_mujoco_runs_walk_is_the_schematic(mujoco_run, tmp_path
         assert gif.n_frames == 20  # each command of the 0.5 s trial once
     markdown = (tmp_path / "schematic" / "report.md").read_text()
     assert "walk picture drawn as a schematic: MuJoCo cannot render here (MUJOCO_GL=disable" in markdown
+
+
+def test_a_report_of_a_run_still_being_written_says_so_not_cut_off(outside):
+    from gaitlab.runfolder import locked
+
+    assert run_gaitlab("budget=3", *SHORT, "live=false", "hydra.run.dir=whole", cwd=outside).code == 0
+    (outside / "live").mkdir()
+    data = (outside / "whole" / "trials.mcap").read_bytes()
+    (outside / "live" / "trials.mcap").write_bytes(data[:len(data) * 2 // 3])   # no summary yet, as while it runs
+    with locked(outside / "live", "gaitlab budget=3"):
+        result = run_gaitlab("report", "live", "--no-gif", cwd=outside)
+    assert result.code == 0, result.stderr
+    text = (outside / "live" / "report" / "report.md").read_text()
+    assert "| record finished | no: it is being written by gaitlab process" in text and "cut off" not in text
+    cut = run_gaitlab("report", "live", "--no-gif", "--force", cwd=outside)   # nobody writes it now
+    assert cut.code == 0 and "the run was cut off" in (outside / "live" / "report" / "report.md").read_text()
