@@ -212,8 +212,8 @@ class Run:
         """Play one policy ``repeats`` times (no optimiser), recording each repetition."""
         played: list[Measured] = []
         self._attempts_left = lambda: repeats - len(played)
-        metadata = {**self.metadata(), "play": note}
-        with self._session(lambda: Recorder(self.record_path, metadata)) as recorder:
+        # the metadata once connected, as a run's: the robot's facts (its calibrated limits) are its board's
+        with self._session(lambda: Recorder(self.record_path, {**self.metadata(), "play": note})) as recorder:
             try:
                 for number in range(1, repeats + 1):
                     measured = self._attempt(Kind.PLAY, number, 1, policy, f"repeat {number}/{repeats}")

@@ -74,6 +74,14 @@ def test_calibrate_finds_and_saves_a_servos_limits_and_the_next_run_uses_them(bo
     knee = np.asarray(record.trials[0].telemetry.command_deg)[:, 1]
     assert knee.min() >= 140 and knee.max() <= 170  # the gait was clipped to the calibrated range
 
+    # a play on the same board records the same calibrated limits (read once connected, as a run does)
+    played = subprocess.run([sys.executable, "-m", "gaitlab", "play", str(run), "--repeat", "1", "operator=off",
+                             "--out", str(tmp_path / "play")], capture_output=True, text=True, timeout=90,
+                            env=dict(os.environ))
+    assert played.returncode == 0, played.stderr[-2000:]
+    robot = read_record(tmp_path / "play" / "trials.mcap").metadata["robot"]
+    assert "'left.2': '[140, 170] calibrated'" in robot["limits"] and robot["limits_file"] == limits_file()
+
 
 def write_limits(board_id: str, servo: int, low: int, high: int) -> None:
     saved_limits.save(saved_limits.limits_path("", board_id), board_id, servo, JOINTS[servo], low, high)
