@@ -402,8 +402,12 @@ class Run:
         return self.pace.eta_s(self._attempts_left() - finished_now)
 
     def _trials_left(self) -> int:
-        retest = self.settings.retest
-        return self.plan.budget - len(self.trials) + retest.top * retest.repeats
+        """Trials and re-tests still to run: the budget's, each periodic re-test block's and the
+        final block's, less the re-tests done (a block may re-test fewer policies than ``top``)."""
+        retest, budget = self.settings.retest, self.plan.budget
+        blocks = (len(range(retest.every, budget, retest.every)) if retest.every else 0) + 1
+        retests = blocks * retest.top * retest.repeats if retest.top else 0
+        return budget - len(self.trials) + max(retests - self.retester.done, 0)
 
     def status(self, finished_now: int = 0) -> Status:
         return Status(self.plan.budget, self.pace.elapsed_s, self.eta_s(finished_now), self.label)

@@ -141,6 +141,19 @@ def test_the_live_lines_eta_counts_what_is_left_after_the_attempt_shown(tmp_path
     assert seen[0][1] > 0.0 and seen[1][1] == 0.0
 
 
+def test_the_eta_counts_the_periodic_and_final_retests_down_to_zero(tmp_path):
+    seen = []
+    run = runner.Run(runner.plan(compose_run(*FAST, "optimiser=random", "budget=4", "retest.top=1", "retest.repeats=2",
+                                             "retest.every=2"), REGISTRY), tmp_path / "run",
+                     progress=lambda event, status: seen.append((event.label, status.eta_s)))
+    run.execute()
+    labels = [label for label, _ in seen]
+    assert labels == ["trial 1", "trial 2", "re-test 1", "re-test 2", "trial 3", "trial 4", "re-test 3", "re-test 4"]
+    per = run.pace.per_attempt_s()
+    left = [round(eta / per) for _, eta in seen]   # attempts still to come after each line
+    assert left[-1] == 0 and left[-2] >= 1 and left[2] >= 4   # 5 after re-test 1: it counted 2 once trials ran out
+
+
 def test_periodic_retests_start_no_attempt_past_budget_minutes(tmp_path):
     # 1 s attempts (played in real time), 2.4 s allowed: a block of 6 re-tests would run 6 s past it
     run = make(tmp_path, "budget=1000", "budget_minutes=0.04", "robot.realtime=1", "retest.top=2",
