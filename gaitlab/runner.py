@@ -19,6 +19,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import platform
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -36,7 +37,7 @@ from gaitlab.errors import ConfigError, GaitlabError, LinkFaultError, PluginErro
 from gaitlab.events import CLOSING, Action, Kind, Outcome, RetestOf, Stage, TrialEvent
 from gaitlab.operator import Operator, Stop, Upcoming
 from gaitlab.outcomes import decide
-from gaitlab.recording import FORMAT, BestObserved, RecommendationMessage, Recorder, RetestSummary
+from gaitlab.recording import FORMAT, BestObserved, RecommendationMessage, Recorder, RetestSummary, read_record
 from gaitlab.registry import Registry
 from gaitlab.settings import RunConfig
 from gaitlab.summary import Retested, RunSummary, Status, best_told
@@ -105,9 +106,11 @@ def _check_prior_fitness(optimiser: Optimiser[Any], fitness: Fitness[Any], names
 class Pace:
     """Wall time: per attempt so far in this process, and what is left within ``budget_minutes``."""
 
-    def __init__(self, budget_minutes: float):
+    def __init__(self, budget_minutes: float, attempt_limit: int | None = None):
         self.started = time.monotonic()
         self.limit_s = budget_minutes * 60.0
+        #: a replay of a run that ran out of time: its time ran out after this many attempts
+        self.attempt_limit = attempt_limit
         self.attempts = 0
         self.timed_out = False
 
@@ -124,6 +127,9 @@ class Pace:
 
     def out_of_time(self) -> bool:
         """No attempt may start that the pace so far says would end past the limit."""
+        if self.attempt_limit is not None:   # a replay takes in moments what the logged run took minutes for
+            self.timed_out = self.attempts >= self.attempt_limit
+            return self.timed_out
         next_one = self.per_attempt_s() if self.attempts else 0.0
         self.timed_out = bool(self.limit_s) and self.elapsed_s + next_one > self.limit_s
         return self.timed_out
@@ -145,7 +151,7 @@ class Run:
         self.executor = TrialExecutor(self.plugins.gait, self.plugins.fitness, self.plugins.robot,
                                       run_plan.protocol, run_plan.settings, self.plugins.names)
         self.executor.live = _guarded(samples) if samples else None  # a hook may be false: nobody watches
-        self.pace = Pace(self.settings.budget_minutes)
+        self.pace = self._new_pace()
         self.trials: list[Measured] = []
         #: every event the record held when this process took the run over (a resume's: closed
         #: trials, their earlier attempts, kept re-tests), in the record's order; empty for a new run
@@ -156,6 +162,18 @@ class Run:
         self._attempts_left: Callable[[], int] = self._trials_left
         self._earlier: list[TrialEvent] = []  # attempts of the trial a resume starts with
         self.optimiser_stopped = ""  # why the optimiser ended the search before the budget ('' if it did not)
+
+    def _new_pace(self) -> Pace:
+        """The run's clock; on a robot replaying a run that ran out of budget_minutes (the same
+        limit), the limit falls after as many attempts as the logged run made, so the replay stops
+        where the run did."""
+        log = type(self.robot).replays(self.plan.choices["robot"].config) if self.settings.budget_minutes else ""
+        if log and os.path.isfile(log):
+            logged = read_record(log)
+            stopped = logged.recommendation.stopped if logged.recommendation else ""
+            if stopped == f"budget_minutes={self.settings.budget_minutes:g} reached":
+                return Pace(self.settings.budget_minutes, len([e for e in logged.events if e.event.kind is not Kind.PLAY]))
+        return Pace(self.settings.budget_minutes)
 
     @property
     def settings(self) -> RunConfig:
@@ -190,7 +208,7 @@ class Run:
         self.catch_up([events[i] for i in cont.told])
         # the run's clock starts now: re-asking the recorded trials (a GP's fits, for bayes) is not
         # robot time, and within budget_minutes it could leave none for a new trial
-        self.pace = Pace(self.settings.budget_minutes)
+        self.pace = self._new_pace()
         self._earlier = [events[i].event for i in cont.earlier]
         self.recorded = [Measured(events[i].event, events[i].telemetry) for i in cont.keep]
         self.retester.done = cont.retests_kept

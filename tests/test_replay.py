@@ -182,3 +182,18 @@ def test_nothing_in_a_log_is_executed(outside, logged):
     result = run_gaitlab("robot=replay", f"robot.log={config}", "hydra.run.dir=c", cwd=outside)
     assert result.code == 2 and result.stderr.count("\n") == 1 and "names no gait" in result.stderr
     assert not marker.exists()
+
+
+def test_a_run_that_ran_out_of_budget_minutes_replays_to_the_same_end(outside):
+    """A replay takes moments, so the logged run's time limit falls where the run's fell: after as
+    many attempts (a wall-clock limit would let the replay run the whole budget)."""
+    run = run_gaitlab("budget=100", "budget_minutes=0.04", "robot.realtime=1", "protocol.steps=20", "protocol.cycles=1",
+                      "protocol.rest_s=0", "optimiser=random", "hydra.run.dir=timed", cwd=outside)
+    assert run.code == 0, run.stderr
+    log = outside / "timed" / "trials.mcap"
+    original = read_record(log)
+    assert original.recommendation.stopped == "budget_minutes=0.04 reached" and 1 < len(original.trials) < 100
+    again = replay(outside, log, folder="timed-again")
+    assert [t.event.policy for t in again.trials] == [t.event.policy for t in original.trials]
+    assert again.recommendation.policy == original.recommendation.policy
+    assert again.recommendation.stopped == original.recommendation.stopped
