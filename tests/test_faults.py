@@ -263,3 +263,25 @@ def test_a_closed_stdout_does_not_stop_the_run(outside):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0 and b"Traceback" not in err and b"BrokenPipe" not in err
     assert len(read_record(outside / "run" / "trials.mcap").trials) == 12
+
+
+@pytest.mark.parametrize("how", ["deleted", "replaced"])
+def test_a_record_deleted_or_replaced_under_the_run_is_written_out_again(outside, how):
+    proc = start_gaitlab(*FAST, "budget=6", "robot.realtime=2", "hydra.run.dir=run", cwd=outside)
+    assert wait_for_trials(proc, 2) == 2
+    record = outside / "run" / "trials.mcap"
+    record.unlink()
+    if how == "replaced":
+        record.write_bytes(b"someone else's file")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in err
+    line = one_error_line(err)
+    if how == "deleted":
+        assert "was deleted while the run wrote it; it is written there again with every trial" in line
+        kept = record
+    else:
+        assert record.read_bytes() == b"someone else's file"
+        kept = Path(line.rsplit(" is ", 1)[1])
+        assert kept.parent == outside / "run" and kept.name.startswith("trials.mcap.recovered-")
+    saved = read_record(kept)
+    assert saved.complete and [t.event.number for t in saved.trials] == [1, 2, 3, 4, 5, 6]

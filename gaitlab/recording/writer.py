@@ -111,8 +111,44 @@ class Recorder:
         self._flush()
 
     def close(self) -> None:
-        """Write the summary and footer so the file is a complete, indexed MCAP."""
-        finish(self._writer, self._stream, self._guard)
+        """Write the summary and footer so the file is a complete, indexed MCAP; a record deleted
+        or replaced under the run (its open file is no longer the one at its path) is written
+        out again, so no trial is lost, and said so (RecordError)."""
+        kept = os.dup(self._stream.fileno()) if self._moved() else None
+        try:
+            finish(self._writer, self._stream, self._guard)
+        finally:
+            if kept is not None:
+                self._write_out_again(kept)
+
+    def _moved(self) -> bool:
+        if self._stream.closed:
+            return False
+        try:
+            there = os.stat(self.path)
+        except FileNotFoundError:
+            return True
+        ours = os.fstat(self._stream.fileno())
+        return (there.st_dev, there.st_ino) != (ours.st_dev, ours.st_ino)
+
+    def _write_out_again(self, fd: int) -> None:
+        """Copy the run's own record (still open as ``fd``) back to its path, or beside the file
+        that replaced it; then say where it is."""
+        try:
+            data = _read_all(fd)
+        finally:
+            os.close(fd)
+        gone = not os.path.lexists(self.path)
+        target = self.path if gone else self.path.with_name(f"{self.path.name}.recovered-{time.strftime('%Y%m%d-%H%M%S')}")
+        with open(target, "xb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        if gone:
+            raise RecordError(f"the record {self.path} was deleted while the run wrote it; it is written there again "
+                              f"with every trial (`gaitlab resume {self.path.parent}` goes on from it)")
+        raise RecordError(f"the record {self.path} was replaced by another file while the run wrote it; the run's own "
+                          f"record, with every trial, is {target}")
 
     def abandon(self) -> None:
         """Close the file without finishing it (it is about to be deleted)."""
@@ -168,6 +204,17 @@ class Recorder:
             raise write_error(self.path, exc) from None
 
 
+def _read_all(fd: int) -> bytes:
+    """Everything in the file open as ``fd``, from its start (its own offset left alone)."""
+    parts, offset = [], 0
+    while True:
+        part = os.pread(fd, 1 << 20, offset)
+        if not part:
+            return b"".join(parts)
+        parts.append(part)
+        offset += len(part)
+
+
 def finish(writer: Writer, stream: IO[bytes], guard: Callable[[Callable[[], Any]], Any]) -> None:
     """Write the summary and footer, flush and fsync; the stream is closed however that goes."""
     if stream.closed:
@@ -184,7 +231,7 @@ def finish(writer: Writer, stream: IO[bytes], guard: Callable[[Callable[[], Any]
 def create(path: Path) -> IO[bytes]:
     """A new file at ``path``, never one that exists."""
     try:
-        return open(path, "xb")
+        return open(path, "x+b")   # readable too: a record deleted under the run is read back from its file
     except FileExistsError:
         raise RecordError(f"record {path} already exists; choose a new run folder "
                           f"(hydra.run.dir=...) so no recorded trial is overwritten") from None
