@@ -18,6 +18,7 @@ import abc
 import dataclasses
 import json
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from collections.abc import Callable, Sequence
@@ -118,6 +119,15 @@ class Protocol:
     @property
     def trial_s(self) -> float:
         return self.gait_s + self.rest_s
+
+    #: the settings that decide what a trial measures (the rest after it does not)
+    MEASURING: ClassVar[tuple[str, ...]] = ("steps", "step_period_s", "cycles")
+
+    @staticmethod
+    def differences(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
+        """The measuring settings in which two protocols (as dicts) differ."""
+        return [k for k in Protocol.MEASURING
+                if k in theirs and k in ours and not math.isclose(float(theirs[k]), float(ours[k]))]
 
 
 @dataclass
@@ -385,6 +395,13 @@ class Optimiser(Plugin[ConfigT], abc.ABC):
         refuses one that is not its own fitness (``optimiser=ite``: the fitness its map was built
         with)."""
         return ""
+
+    def scored_under(self) -> dict[str, Any] | None:
+        """The trial protocol (``steps``, ``step_period_s``, ``cycles``) the values of this
+        optimiser's own prior were measured with (None when it has none: the default). Values of
+        other trials measure other things (a fitness sums over the trial), so the run refuses a
+        prior whose protocol is not its own (``optimiser=ite``: the protocol its map was built with)."""
+        return None
 
     def warm_start(self, observations: Sequence[Observation], same_robot: bool) -> None:
         """Start from earlier runs of the same gait (``prior=RUN``); called before the first ask.

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from omegaconf import OmegaConf
 
+from gaitlab.contracts import Protocol
 from gaitlab.errors import ConfigError, GaitlabError, PluginError, RecordError
 
 #: the record's metadata record that keeps the prior runs
@@ -106,8 +107,8 @@ def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: R
     if not told:
         raise RecordError(f"prior={given}: {path} has no trial its optimiser was told (a `gaitlab play` record, "
                           f"or a run stopped before its first trial); give a run with told trials")
-    same = _same_world(theirs, choices, registry, read_config) and (
-        protocol is None or _settings(theirs.protocol) == _settings(protocol))   # cycles, steps: what a trial sums
+    same = _same_world(theirs, choices, registry, read_config) and (   # and the same trials (what a fitness sums)
+        protocol is None or not Protocol.differences(_settings(protocol), _settings(theirs.protocol)))
     return PriorRun(given, str(path.resolve()), _robot_label(theirs.robot), same,
                     tuple(tuple(float(x) for x in p) for p, _ in told), tuple(float(v) for _, v in told if v is not None))
 

@@ -32,7 +32,7 @@ import gaitlab
 from gaitlab import priors
 from gaitlab.composition import Choice, RunPlan, plan
 from gaitlab.continuation import Continuation
-from gaitlab.contracts import Fitness, Gait, Optimiser, Recommendation, Robot, check_policy
+from gaitlab.contracts import Fitness, Gait, Optimiser, Protocol, Recommendation, Robot, check_policy
 from gaitlab.errors import ConfigError, GaitlabError, LinkFaultError, PluginError, RecordError, RobotError
 from gaitlab.events import CLOSING, Action, Kind, Outcome, RetestOf, Stage, TrialEvent
 from gaitlab.operator import Operator, Stop, Upcoming
@@ -75,6 +75,7 @@ class Plugins:
         self.names = {kind: choice.label for kind, choice in choices.items()}
         _check_joints(self.gait, self.robot, self.names)
         _check_prior_fitness(self.optimiser, self.fitness, self.names)
+        _check_prior_protocol(self.optimiser, run_plan.protocol, self.names)
         priors.warm_start(self.optimiser, run_plan.priors, self.names["optimiser"])
 
 
@@ -101,6 +102,18 @@ def _check_prior_fitness(optimiser: Optimiser[Any], fitness: Fitness[Any], names
         raise ConfigError(f"the prior of {names['optimiser']} was scored with fitness={scored}, but this run's fitness is "
                           f"{fitness.name} ({fitness.unit}): its values are in other units; run with "
                           f"fitness={scored}, or make the prior with fitness={fitness.name}")
+
+
+def _check_prior_protocol(optimiser: Optimiser[Any], protocol: Protocol, names: dict[str, str]) -> None:
+    theirs = optimiser.scored_under()
+    ours = dataclasses.asdict(protocol)
+    differ = Protocol.differences(ours, theirs) if theirs else []
+    if differ:
+        given = " ".join(f"protocol.{k}={theirs[k]}" for k in differ)   # type: ignore[index]
+        now = ", ".join(f"{k}={ours[k]}" for k in differ)
+        raise ConfigError(f"the prior of {names['optimiser']} was measured with {given}, but this run has {now}: its "
+                          f"values measure other trials; run with {given}, or make the prior (for ite: its map) "
+                          f"with this run's protocol")
 
 
 class Pace:

@@ -515,3 +515,15 @@ def test_a_map_given_where_a_run_goes_says_what_a_map_is_for(tiny_map, outside, 
     assert result.code == 2 and "Traceback" not in result.stderr
     assert f"{tiny_map} is a map (repertoire.mcap), not a run; a run adapts from it with optimiser=ite" \
         in result.stderr
+
+
+def test_a_map_built_with_another_trial_protocol_is_one_line(tiny_map, outside):
+    """The map's values are of 20-step, one-cycle trials: a run of 3 cycles measures other trials."""
+    result = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=2", "protocol.cycles=3",
+                         "hydra.run.dir=other", cwd=outside)
+    assert result.code == 2 and "Traceback" not in result.stderr
+    assert "was measured with protocol.cycles=1, but this run has cycles=3: its values measure other trials" \
+        in result.stderr
+    rested = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=1", "protocol.rest_s=0.5",
+                         "hydra.run.dir=rested", cwd=outside)   # the rest after a trial measures nothing
+    assert rested.code == 0, rested.stderr

@@ -206,7 +206,8 @@ class Recorder:
 
 def _read_all(fd: int) -> bytes:
     """Everything in the file open as ``fd``, from its start (its own offset left alone)."""
-    parts, offset = [], 0
+    parts: list[bytes] = []
+    offset = 0
     while True:
         part = os.pread(fd, 1 << 20, offset)
         if not part:

@@ -20,7 +20,8 @@ class Repertoire:
     ``descriptors`` (n x b) in the units of ``descriptor_names``; ``policies`` (n x d) in the unit
     cube of the gait ``gait`` with settings ``gait_config`` and parameters ``parameters``;
     ``fitness`` (n,) the mean over the map's worlds, ``worlds`` (n x K) each world's value;
-    ``ranges`` and ``cells`` the grid; ``robot`` the simulator it was built on.
+    ``ranges`` and ``cells`` the grid; ``robot`` the simulator it was built on; ``protocol`` the
+    trial protocol its evaluations ran (empty when its record does not say).
     """
 
     path: Path
@@ -40,6 +41,7 @@ class Repertoire:
     evaluations: int
     finished: bool
     facts: dict[str, Any] = field(default_factory=dict)
+    protocol: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.fitness)
@@ -99,7 +101,7 @@ def _repertoire(record: MapRecord, elites: list[EliteMessage]) -> Repertoire:
         robot=str(record.facts("robot")["name"]), fitness_name=str(config.get("fitness", {}).get("name", "")),
         descriptor_names=tuple(facts["descriptors"]), ranges=tuple(tuple(r) for r in facts["ranges"]),
         grid=tuple(facts["cells"]), evaluations=len(record.batches) * int(facts["batch"]),
-        finished=record.finished, facts=facts)
+        finished=record.finished, facts=facts, protocol=dict(record.facts("gaitlab").get("protocol") or {}))
 
 
 def _config(record: MapRecord) -> dict[str, Any]:

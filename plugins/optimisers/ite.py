@@ -72,6 +72,9 @@ class IteOptimiser(Optimiser[IteConfig]):
     def scored_with(self) -> str:
         return str(self.map.fitness_name)
 
+    def scored_under(self) -> dict[str, Any] | None:
+        return dict(self.map.protocol) or None
+
     @classmethod
     def conformance_config(cls) -> IteConfig | None:
         """ite needs a map of the checked gait, which only ``gaitlab repertoire`` makes; tests/test_repertoire.py
