@@ -38,11 +38,13 @@ def test_play_mode_trial(sim):
         assert robot.describe()["firmware"] == "gaitlab-fw"
         tel = robot.run_trial(walking_table(20), FAST, 0)
     table = np.tile(np.rint(walking_table(20).angles), (2, 1))
-    if played_whole(tel, 40) == 40:
+    played = played_whole(tel, 40)
+    if played == 40:
         assert np.allclose(tel.command_deg, table)
     else:  # a stall made the board skip a step: every row played is still the table's
         assert all(any(np.allclose(row, t) for t in table) for row in tel.command_deg)
-    assert tel.encoder_counts.dtype.kind == "i" and tel.encoder_counts.shape == (41, 2)
+    # a sample at the start and one a step played (a skipped step sends none)
+    assert tel.encoder_counts.dtype.kind == "i" and tel.encoder_counts.shape == (played + 1, 2)
     assert tel.encoder_t[-1] == pytest.approx(FAST.gait_s, abs=0.005)
     assert np.abs(tel.command_t - np.arange(40) * 0.02).max() < 0.02  # the board's clock
     left, right = tel.final_counts
