@@ -254,6 +254,7 @@ def test_a_second_process_is_refused_the_port_a_robot_holds_and_takes_none_of_it
         assert intruder.code == 2, intruder.stdout + intruder.stderr
         line = intruder.stderr.strip().splitlines()[-1]
         assert f"serial port {sim.link} is in use by process {os.getpid()}" in line and "then run again" in line
+        assert f"process {sim.proc.pid} " not in line   # the board's own end of the line holds no lock
         assert "Traceback" not in intruder.stderr
         tel = robot.run_trial(walking_table(20), FAST, 0)   # the holder's link is untouched
     assert tel.faults == [] and min(tel.final_counts) > 20

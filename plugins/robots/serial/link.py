@@ -211,22 +211,55 @@ def port_error(port: str, exc: Exception) -> RobotError:
 
 
 def _holders(port: str) -> str:
-    """The other processes that have ``port`` open (Linux's /proc), for the message; else a guess."""
+    """Who holds ``port``'s lock (Linux's /proc/locks), else who has it open, for the message."""
     try:
         device = os.path.realpath(port)
-        found = []
-        for pid in filter(str.isdigit, os.listdir("/proc")):
-            if int(pid) == os.getpid():
-                continue
-            try:
-                if any(os.path.realpath(f"/proc/{pid}/fd/{fd}") == device for fd in os.listdir(f"/proc/{pid}/fd")):
-                    command = open(f"/proc/{pid}/cmdline", "rb").read().replace(b"\0", b" ").decode(errors="replace")
-                    found.append(f"process {pid} ({command.strip()[:80]})")
-            except OSError:
-                continue   # gone, or not ours to look at
+        pids = _lockers(os.stat(device)) or _openers(device)
     except OSError:
-        found = []
+        pids = []
+    found = [f"process {pid} ({_command(pid)})" for pid in pids if pid != os.getpid()]
     return ", ".join(found) if found else "another program (another gaitlab run, play or calibrate, a serial monitor)"
+
+
+def _lockers(device: os.stat_result) -> list[int]:
+    """The processes holding an flock on the file ``device`` is the status of."""
+    pids = []
+    with open("/proc/locks") as locks:
+        for line in locks:
+            fields = line.split()
+            if len(fields) < 6 or fields[1] != "FLOCK":   # "->" lines are processes waiting for a lock
+                continue
+            major, minor, inode = fields[5].split(":")
+            if int(inode) == device.st_ino and os.makedev(int(major, 16), int(minor, 16)) == device.st_dev:
+                pids.append(int(fields[4]))
+    return pids
+
+
+def _openers(device: str) -> list[int]:
+    """The processes that have ``device`` open."""
+    pids = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if any(os.path.realpath(f"/proc/{pid}/fd/{fd}") == device for fd in os.listdir(f"/proc/{pid}/fd")):
+                pids.append(int(pid))
+        except OSError:
+            continue   # gone, or not ours to look at
+    return pids
+
+
+def _command(pid: int) -> str:
+    """A process's command line as its user typed it (``gaitlab play ...``, not the interpreter's path)."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            args = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+    except OSError:
+        return "?"
+    for i, arg in enumerate(args):
+        if os.path.basename(arg) == "gaitlab" or (arg == "-m" and args[i + 1:i + 2] == ["gaitlab"]):
+            args = ["gaitlab", *args[i + (2 if arg == "-m" else 1):]]
+            break
+    line = " ".join(args)
+    return line if len(line) <= 160 else line[:157] + "..."
 
 
 def _available_ports() -> str:
