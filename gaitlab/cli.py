@@ -414,6 +414,34 @@ def _joined_priors(argv: list[str]) -> list[str]:
     return joined
 
 
+class _PipeSafe:
+    """Standard output for what Hydra prints itself: a reader that closed the pipe early (``| head``)
+    silences the rest instead of raising BrokenPipeError through Hydra, which would print it."""
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))
+        except BrokenPipeError:
+            from gaitlab.console import silence
+
+            silence(self._stream)
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            from gaitlab.console import silence
+
+            silence(self._stream)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 #: Hydra's flags that each make it do one thing instead of running: only one may be given
 _MODE_FLAGS = {"--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info",
                "--shell-completion": "--shell-completion", "-sc": "--shell-completion",
@@ -455,6 +483,8 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
     task = hydra.main(version_base=None, config_path=f"pkg://{composition.CONFIG_MODULE}",
                       config_name=composition.CONFIG_NAME)(lambda cfg: (job or _task)(cfg, registry))
     sys.argv = [sys.argv[0], *argv]
+    if not checked:   # Hydra prints (--cfg, --hydra-help, --info): `| head` must not end in its traceback
+        sys.stdout = _PipeSafe(sys.stdout)
     try:
         task()
     except composition.Refused as refused:  # by the run-folder check, inside Hydra

@@ -27,12 +27,13 @@ def say(text: str, stream: TextIO | None = None) -> None:
     try:
         print(text, file=stream, flush=True)
     except BrokenPipeError:
-        _silence(stream)
+        silence(stream)
     except ValueError:  # the stream was closed
         pass
 
 
-def _silence(stream: TextIO) -> None:
+def silence(stream: TextIO) -> None:
+    """Send the rest of ``stream``'s output nowhere (its reader is gone)."""
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, stream.fileno())

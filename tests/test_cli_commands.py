@@ -99,3 +99,12 @@ def test_help_into_a_pipe_closed_early_prints_no_traceback(outside):
     shell = subprocess.run(f"{shlex.quote(sys.executable)} -m gaitlab --help | head -1", shell=True, cwd=outside,
                            capture_output=True, text=True, timeout=120)
     assert shell.stdout.startswith("usage: gaitlab") and "Traceback" not in shell.stderr, shell.stderr
+
+
+@pytest.mark.parametrize("flags", [["--hydra-help"], ["--cfg", "job"]])
+def test_what_hydra_prints_into_a_pipe_closed_at_once_prints_no_traceback(outside, flags):
+    """``gaitlab --cfg job | true``: the reader is gone before Hydra writes a line."""
+    quoted = " ".join(shlex.quote(a) for a in (sys.executable, "-m", "gaitlab", *flags))
+    shell = subprocess.run(f"{quoted} | true; echo status ${{PIPESTATUS[0]}} >&2", shell=True, executable="/bin/bash",
+                           cwd=outside, capture_output=True, text=True, timeout=120)
+    assert "Traceback" not in shell.stderr and "status 0" in shell.stderr, shell.stderr
