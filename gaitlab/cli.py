@@ -208,9 +208,10 @@ def _run_log(run: Path) -> Iterator[None]:
     A path that holds no run is refused here, before any log is made beside it."""
     from gaitlab.runfolder import find_record
 
-    folder = find_record(run).parent
+    record = find_record(run)
+    folder = record.parent
     handler = None
-    if folder.is_dir() and os.access(folder, os.W_OK):
+    if _is_mcap(record) and folder.is_dir() and os.access(folder, os.W_OK):   # else resume refuses it in a line
         handler = logging.FileHandler(folder / "gaitlab.log")
         handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
         logging.getLogger().addHandler(handler)
@@ -221,6 +222,15 @@ def _run_log(run: Path) -> Iterator[None]:
         if handler is not None:
             logging.getLogger().removeHandler(handler)
             handler.close()
+
+
+def _is_mcap(path: Path) -> bool:
+    """Whether ``path`` starts as an MCAP file does (its magic bytes), as a record must."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(8) == b"\x89MCAP0\r\n"
+    except OSError:
+        return False
 
 
 class _ViewHook:
@@ -377,6 +387,7 @@ def _report_command(argv: list[str]) -> int:
 
 #: the keys a sweep varies, for the label of each job's lines (set for the jobs, in any process)
 SWEPT_ENV = "GAITLAB_SWEPT_KEYS"
+FIXED_ENV = "GAITLAB_FIXED_KEYS"
 
 
 def _swept_keys(overrides: list[str]) -> list[str]:
@@ -393,7 +404,8 @@ def _job_label(hydra_cfg) -> str:  # type: ignore[no-untyped-def]
     """A sweep job's label: its number and the values of the keys the sweep varies."""
     swept = set(filter(None, os.environ.get(SWEPT_ENV, "").split(",")))
     params = hydra_cfg.sweeper.get("params") or {}   # what an experiment preset sweeps
-    swept |= set(_swept_keys([f"{key}={value}" for key, value in params.items()]))
+    fixed = set(filter(None, os.environ.get(FIXED_ENV, "").split(",")))
+    swept |= set(_swept_keys([f"{key}={value}" for key, value in params.items()])) - fixed
     varied = [o for o in hydra_cfg.overrides.task if o.partition("=")[0].lstrip("+~") in swept]
     return f"#{hydra_cfg.job.num}" + (f" {','.join(varied)}" if varied else "")
 
@@ -451,7 +463,7 @@ _MODE_FLAGS = {"--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--inf
 def _check_one_mode(argv: list[str]) -> None:
     """Hydra runs, sweeps (-m), prints a config (--cfg) or its info, one at a time; asked two, it
     raises a bare ValueError, so say it here in one line."""
-    given = {_MODE_FLAGS[a] for a in argv if a in _MODE_FLAGS}
+    given = {_MODE_FLAGS[a.partition("=")[0]] for a in argv if a.partition("=")[0] in _MODE_FLAGS}   # --cfg=job too
     modes = [m for m in ("-m", "--cfg", "--info", "--shell-completion") if m in given]
     if len(modes) > 1:
         example = ("print one job's config with its values instead, e.g. `gaitlab --cfg job gait=osc seed=1`"
@@ -470,6 +482,9 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
     checked = not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv)
     overrides = [a for a in argv if a not in _MULTIRUN_FLAGS]
     os.environ[SWEPT_ENV] = ",".join(_swept_keys(overrides))  # jobs in other processes see it too
+    # keys the command line sets to one value: an experiment preset's sweep over them does not happen
+    os.environ[FIXED_ENV] = ",".join(k for k in (o.partition("=")[0].lstrip("+~") for o in overrides if "=" in o)
+                                     if k not in _swept_keys(overrides))
     if checked:
         registry.check_choices(overrides)  # before Hydra is even imported
 

@@ -231,6 +231,9 @@ _TYPE_ERRORS = (
     ("could not be converted to Integer", "{holds}is not a whole number", "give a whole number"),
     ("could not be converted to Float", "{holds}is not a number", "give a number"),
     ("to string", "is a list, but {key} takes one value", "give one value"),
+    ("to Dict[", "is not a map of entries", "write entries: {key}='{{NAME: VALUE, ...}}'"),
+    ("Cannot merge DictConfig with", "is not a map of entries", "write entries: {key}='{{NAME: VALUE, ...}}'"),
+    ("is not a subclass of", "is not a map of entries", "set its entries one by one: {key}.NAME=VALUE"),
 )
 
 
@@ -505,7 +508,8 @@ def _set(cfg: Any, override: Override) -> None:
         line = _one_line(exc)
         full_key = re.search(r"full_key: (\S+)", line)
         value = (override.input_line or "").partition("=")[2]
-        raise ConfigError(_type_mismatch(key, value, line, full_key.group(1) if full_key else key, ())
+        chosen = [f"{kind}={cfg[kind].name}" for kind in KINDS if "name" in cfg.get(kind, {})]   # the record's plugins
+        raise ConfigError(_type_mismatch(key, value, line, full_key.group(1) if full_key else key, chosen)
                           or f"{override.input_line}: {line}") from None
 
 
@@ -750,7 +754,10 @@ def _absolute_paths(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
     for kind, choice in choices.items():
         for f in dataclasses.fields(choice.config):
             value = getattr(choice.config, f.name)
-            if not (f.metadata.get("path") and isinstance(value, str) and value and os.path.exists(value)):
+            words = f.metadata.get("path")
+            if not (words and isinstance(value, str) and value and os.path.exists(value)):
+                continue
+            if isinstance(words, tuple) and value in words:   # e.g. robot.limits_file=off: a word, not a file
                 continue
             absolute = str(Path(value).expanduser().resolve())
             if absolute != value:

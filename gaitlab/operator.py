@@ -151,7 +151,7 @@ class Console(Operator):
         # a note goes to the attempt in review, else to the one waiting (as the page addresses it)
         current = {"i": self.reviewing, "": self.waiting, "n": self.reviewing or self.waiting}.get(word, "")
         if word in ("", "i", "n") and for_label != current:
-            return _stale_reason(line, for_label, current)
+            return _stale_reason(line, for_label, current, bool(current) and current == self.reviewing)
         self.say(f"[page] {line or 'Enter'} (for {for_label or '-'})")
         self._lines.put((line, for_label))
         return ""
@@ -297,11 +297,13 @@ class _Button:
         return False
 
 
-def _stale_reason(line: str, for_label: str, current: str) -> str:
+def _stale_reason(line: str, for_label: str, current: str, in_review: bool | None = None) -> str:
+    """Why a page's line is refused; ``in_review``: whether ``current`` is in review (else waiting),
+    by default as the line's word has it (``i`` acts in review, Enter while waiting)."""
     what = "mark invalid" if line.startswith("i") else ("ready" if line == "" else repr(line))
     now = f"{current} is" if current else "no attempt is"
-    window = "in review" if line.startswith("i") else "waiting"
-    return f"{what} for {for_label or '-'} refused: {now} {window} now (the page was stale)"
+    review = line.startswith("i") if in_review is None else in_review
+    return f"{what} for {for_label or '-'} refused: {now} {'in review' if review else 'waiting'} now (the page was stale)"
 
 
 def _status(upcoming: Upcoming) -> str:

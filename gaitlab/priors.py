@@ -215,5 +215,5 @@ def warm_start(optimiser: Any, priors: Sequence[PriorRun], label: str) -> None:
             raise PluginError(f"{label} raised in warm_start(): {type(exc).__name__}: {exc}; "
                               f"run without prior= or fix the optimiser") from None
     for prior in priors:
-        kind = "observations" if prior.same_robot else f"prior knowledge (robot {prior.robot!r} or its world differ)"
+        kind = "observations" if prior.same_robot else f"prior knowledge (robot {prior.robot!r}, its world, the fitness or the trial protocol differ)"
         LOG.info("prior %s: %d trials as %s", prior.path, len(prior.values), kind)

@@ -49,7 +49,7 @@ import numpy as np
 from gaitlab import composition
 from gaitlab.composition import RunPlan
 from gaitlab.contracts import Motion, Telemetry
-from gaitlab.errors import ConfigError, RobotError
+from gaitlab.errors import ConfigError, RecordError, RobotError
 from gaitlab.events import Action, Outcome, TrialEvent
 from gaitlab.figures import pyplot, save
 from gaitlab.recording import Record
@@ -113,6 +113,9 @@ def _writing(out: Path, force: bool) -> Iterator[None]:
     try:
         with locked(out, command_line()):
             yield
+    except OSError as exc:   # a full disk, a folder made read-only meanwhile: the record is untouched
+        raise RecordError(f"cannot write the report in {out} ({exc.strerror or exc}); free space or fix the "
+                          f"folder, then `gaitlab report ... --force` writes it again") from None
     except BaseException:
         if made:
             with contextlib.suppress(OSError):
@@ -150,10 +153,15 @@ def _prepare(out: Path, force: bool) -> None:
         raise ConfigError(f"--out {out}: cannot make the folder ({exc.strerror})") from None
 
 
+#: files only a report writes: one of them marks a folder as a report's, even one whose report was
+#: killed before its report.md (written last)
+REPORT_FILES = ("report.md", "fitness.png", "joints.png", "walk.gif", "grid.png", "map.png")
+
+
 def _not_of_a_report(folder: Path) -> Path | None:
     """An entry of ``folder`` that a report does not write, a record first (None: it is a report's)."""
     entries = [e for e in sorted(folder.iterdir()) if e.name != LOCK_NAME]   # a killed report's lock
-    if (folder / "report.md").is_file():
+    if any((folder / name).is_file() for name in REPORT_FILES):
         entries = [e for e in entries if e.is_symlink() or not (
             e.name in REPORT_FOLDERS if e.is_dir() else e.suffix in REPORT_SUFFIXES)]
     records = [e for e in entries if e.suffix == ".mcap" or e.name == ".hydra"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import shlex
 import shutil
 import sys
 import time
@@ -62,10 +63,10 @@ def _started_with(run: Path) -> str:
     if not isinstance(overrides, list):   # an empty file too: a list is written whole, "[]" when empty
         return f"give its command again with hydra.run.dir={run}"
     kept = [str(o) for o in overrides if not str(o).startswith("hydra.run.dir=")]
-    return " ".join(["gaitlab", *kept, f"hydra.run.dir={run}"])
+    return " ".join(shlex.quote(word) for word in ["gaitlab", *kept, f"hydra.run.dir={run}"])   # pasted into a shell
 
 
-def run_records(folder: Path, depth: int = 4) -> list[Path]:
+def run_records(folder: Path, depth: int = 32) -> list[Path]:
     """The records under ``folder``: its own (a run folder, or a record given itself), else each
     job's of a sweep, however deep ``hydra.sweep.subdir`` put them, each by the name its run's
     config gives (``record=``). A job folder is one with a record and Hydra's ``.hydra/`` (or

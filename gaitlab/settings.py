@@ -20,11 +20,13 @@ from gaitlab.runfolder import check_record_name
 
 def setting(default: Any = MISSING, *, low: float | None = None, high: float | None = None,
             choices: tuple[Any, ...] | None = None, help: str = "", finite: bool = True,
-            path: bool = False) -> Any:
+            path: bool | tuple[str, ...] = False) -> Any:
     """A dataclass field with a documented, checked range (applied to each item of a list or
     each value of a dict). ``finite=False`` lets the value be ``nan``, ``inf`` or ``-inf``.
     ``path=True``: a file or folder the run reads; one that exists is made absolute before the
-    run starts, so its record (a resume, a replay, a report) finds it from any folder."""
+    run starts, so its record (a resume, a replay, a report) finds it from any folder. A tuple
+    of words (``path=("off",)``) is that, but those words are the setting's own values, never
+    paths, whatever the folder holds."""
     meta = {"low": low, "high": high, "choices": choices, "help": help, "finite": finite, "path": path}
     if isinstance(default, (list, dict)):
         value = default

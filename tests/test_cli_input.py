@@ -111,6 +111,8 @@ def test_an_unknown_key_is_refused_like_a_typo(outside, args, expected):
     (("fitness.alpha=x",), "fitness.alpha=x is not a number; give a number"),
     (("robot.locked_joints=[a]",), "robot.locked_joints=[a] holds 'a', which is not a whole number"),
     (("robot.legs=[left]",), "robot.legs=[left] is a list, but robot.legs takes one value"),
+    (("robot=serial", "robot.servo_map=[1,2]"), "robot.servo_map=[1,2] is not a map of entries; write entries:"),
+    (("protocol=5",), "protocol=5 is not a map of entries; set its entries one by one: protocol.NAME=VALUE"),
 ])
 def test_a_value_of_the_wrong_type_says_what_the_setting_takes(outside, args, expected):
     line = assert_refused_before_any_trial(outside, *args)
@@ -118,7 +120,23 @@ def test_a_value_of_the_wrong_type_says_what_the_setting_takes(outside, args, ex
     assert "ListConfig" not in line and "full_key" not in line
 
 
-@pytest.mark.parametrize("args", [("-m", "gait=interp3,osc", "--cfg", "job"), ("gait=interp3", "--cfg", "job", "-m")])
+@pytest.mark.parametrize("args", [("-m", "gait=interp3,osc", "--cfg", "job"), ("gait=interp3", "--cfg", "job", "-m"),
+                                  ("--cfg=job", "-m", "seed=1,2")])
 def test_a_sweep_and_a_printed_config_at_once_is_one_line(outside, args):
     line = assert_refused_before_any_trial(outside, *args)
     assert "-m and --cfg cannot go together" in line and "`gaitlab --cfg job gait=osc seed=1`" in line
+
+
+def test_a_path_setting_keeps_its_own_words_whatever_the_folder_holds(tmp_path, monkeypatch):
+    """robot.limits_file=off means no saved limits, even beside a folder named off."""
+    from gaitlab import composition
+    from gaitlab.registry import Registry
+    from test_outcomes import compose_run
+
+    (tmp_path / "off").mkdir()
+    (tmp_path / "limits.json").write_text("{}")
+    monkeypatch.chdir(tmp_path)
+    off = composition.plan(compose_run("robot=serial", "robot.limits_file=off"), Registry.load())
+    assert off.choices["robot"].config.limits_file == "off"
+    named = composition.plan(compose_run("robot=serial", "robot.limits_file=limits.json"), Registry.load())
+    assert named.choices["robot"].config.limits_file == str(tmp_path / "limits.json")   # a file: absolute

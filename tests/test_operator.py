@@ -192,6 +192,9 @@ def test_a_page_line_for_another_attempt_is_refused_and_changes_nothing():
     ops.ready(upcoming(lambda: None))
     assert "[stale] ready for trial 1/4 refused" in out.getvalue()
     assert ops.submit("i slipped", "trial 1") != ""          # trial 2 is not in review yet
+    ops.reviewing = "trial 3"
+    assert ops.submit("n late note", "trial 2").endswith("trial 3 is in review now (the page was stale)")
+    ops.reviewing = ""
     ops._lines.put(("i slipped", "trial 1"))
     ops._lines.put(("i wheel caught", "trial 2"))
     verdict = ops.review(TrialEvent(Kind.TRIAL, 2, [0.5], fitness=10.0))

@@ -143,6 +143,12 @@ def test_a_run_with_penalised_and_refused_trials_reports_what_was_told(outside):
     assert (outside / "run" / "trials.mcap").read_bytes() == record
     assert (outside / "run" / "report" / "notes.txt").read_text() == "kept"
 
+    # a report killed before its report.md (written last) is a report all the same: --force replaces it
+    (outside / "killed").mkdir()
+    (outside / "killed" / "fitness.png").write_bytes(b"\x89PNG")
+    assert run_gaitlab("report", "run", "--no-gif", "--force", "--out", "killed", cwd=outside).code == 0
+    assert (outside / "killed" / "report.md").exists()
+
     # a report being written into the folder: a second is refused, naming the first
     from gaitlab.runfolder import locked
 

@@ -114,7 +114,8 @@ def test_a_record_of_another_seed_is_refused_and_left_as_it_was(outside):
 
 @pytest.mark.parametrize("override, expected", [
     ("budget=abc", "budget=abc is not a whole number; give a whole number"),
-    ("robot.noise=maybe", "robot.noise=maybe is not true or false; set robot.noise=true or robot.noise=false"),
+    ("robot.noise=maybe", "robot.noise=maybe is not true or false; set robot.noise=true or robot.noise=false "
+                          "(`gaitlab robot=pymunk --help` lists"),
     ("robot.locked_joints=1", "robot.locked_joints=1 is not a list; write a list: robot.locked_joints=[1]"),
 ])
 def test_a_bad_override_of_a_resume_is_named_and_the_record_is_not_blamed(tmp_path, override, expected):
@@ -142,7 +143,10 @@ def test_resume_of_a_folder_without_a_record_is_one_line(outside):
     assert result.code == 2 and result.stderr.startswith("gaitlab: error: ") and "holds no trials.mcap" in result.stderr
     missing = run_gaitlab("resume", "empty/nothere", cwd=outside)
     assert missing.code == 2 and "is neither a run folder nor a record" in missing.stderr
-    assert list((outside / "empty").iterdir()) == []   # refused before anything was written: no gaitlab.log
+    (outside / "empty" / "readme.txt").write_text("not a record")
+    not_one = run_gaitlab("resume", "empty/readme.txt", cwd=outside)
+    assert not_one.code == 2 and "is not a gaitlab MCAP record" in not_one.stderr
+    assert [p.name for p in (outside / "empty").iterdir()] == ["readme.txt"]   # refused, and no gaitlab.log
     shutil.rmtree(outside / "empty")
 
 

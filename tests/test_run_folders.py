@@ -131,6 +131,13 @@ def test_a_run_killed_before_it_recorded_a_trial_starts_again_in_its_folder(outs
     assert len(read_record(run / "trials.mcap").trials) == 1
 
 
+def test_the_command_that_starts_a_killed_run_again_can_be_pasted_into_a_shell(outside):
+    (outside / "run" / ".hydra").mkdir(parents=True)
+    (outside / "run" / ".hydra" / "overrides.yaml").write_text("- budget=1\n- robot.joint_min_deg=[50, 60, 50]\n")
+    line = refusal(run_gaitlab("resume", "run", cwd=outside))
+    assert line.endswith("start it again: gaitlab budget=1 'robot.joint_min_deg=[50, 60, 50]' hydra.run.dir=run")
+
+
 def test_a_run_folder_whose_run_has_not_recorded_yet_is_refused_while_it_lives(outside):
     (outside / "run" / ".hydra").mkdir(parents=True)
     with locked(outside / "run", "gaitlab budget=1 (connecting)"):

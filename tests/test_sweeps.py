@@ -55,7 +55,7 @@ def test_a_sweeps_lines_name_their_job_and_the_sweep_ends_with_the_report_comman
 
 def test_the_lines_of_a_preset_sweep_name_what_the_preset_sweeps(outside):
     result = run_gaitlab("-m", "experiment=flat_surface", "hydra.sweeper.params.optimiser='hillclimb,genetic'",
-                         "hydra.sweeper.params.gait=interp3", "hydra.sweeper.params.seed=0", "budget=1",
+                         "hydra.sweeper.params.gait=interp3", "seed=0", "budget=1",   # seed: one value, no sweep
                          "protocol.cycles=1", "protocol.rest_s=0", "live=true", "hydra/launcher=basic",
                          "hydra.sweep.dir=preset", cwd=outside)
     assert result.code == 0, result.stderr

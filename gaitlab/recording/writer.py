@@ -72,6 +72,7 @@ class Recorder:
         self._clock_ns = 0
         self._last_sync = time.monotonic()
         self._previous: TrialEvent | None = None
+        self._finished_run = False
         # per-sample topics for Foxglove, when the run's metadata asks for them (``foxglove.samples``)
         self.samples = metadata.get("gaitlab", {}).get("samples") == "true"
         self._motion = _motion_of(metadata) if self.samples else None  # the legs the scene draws
@@ -106,6 +107,7 @@ class Recorder:
         self.events_written += 1
 
     def write_recommendation(self, message: RecommendationMessage) -> None:
+        self._finished_run = True   # the run's last message: nothing is left to resume
         self._clock_ns += 1
         self._message(RECOMMENDATION_TOPIC, self._clock_ns, encode(message))
         self._flush()
@@ -145,8 +147,9 @@ class Recorder:
             out.flush()
             os.fsync(out.fileno())
         if gone:
+            then = "" if self._finished_run else f" (`gaitlab resume {self.path.parent}` goes on from it)"
             raise RecordError(f"the record {self.path} was deleted while the run wrote it; it is written there again "
-                              f"with every trial (`gaitlab resume {self.path.parent}` goes on from it)")
+                              f"with every trial{' and the recommendation' if self._finished_run else ''}{then}")
         raise RecordError(f"the record {self.path} was replaced by another file while the run wrote it; the run's own "
                           f"record, with every trial, is {target}")
 

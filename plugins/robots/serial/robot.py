@@ -58,7 +58,7 @@ class SerialConfig:
                                        help=f"highest angle per servo id 0-{SERVO_COUNT - 1}: checked on the host "
                                             "and, for mapped servos, enforced by the board (inside its "
                                             "compiled limits); a value set here wins over a calibrated one")
-    limits_file: str = setting("", path=True, help="calibrated limits of the board: '' = $XDG_CONFIG_HOME/gaitlab/limits/"
+    limits_file: str = setting("", path=(saved_limits.OFF,), help="calibrated limits of the board: '' = $XDG_CONFIG_HOME/gaitlab/limits/"
                                         "<board id>.json (~/.config without XDG_CONFIG_HOME), a path, or off")
     rest_pose_deg: dict[str, int] = setting({"left.1": 90, "left.2": 160, "left.3": 90,
                                              "right.1": 90, "right.2": 20, "right.3": 90},
