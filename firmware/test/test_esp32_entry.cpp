@@ -39,6 +39,19 @@ TEST_F(Esp32Board, BootsPrintsItsBannerAndAnswersIdentifyOverUsb) {
   Serial.output.clear();
 }
 
+TEST_F(Esp32Board, ReportsEncoderPulsesNotTheFullQuadratureEdgesItCounts) {
+  ASSERT_EQ(ESP32Encoder::attached().size(), 2u);
+  ESP32Encoder::attached()[0]->setCount(1600);   // one turn of the 400 P/R left wheel: 1600 edges
+  ESP32Encoder::attached()[1]->setCount(-6);     // the right wheel a pulse and a half back
+  Serial.output.clear();
+  Serial.input += "9,0;9,1;";
+  loop();
+  EXPECT_EQ(Serial.output, "10,400;\r\n10,-2;\r\n");
+  ESP32Encoder::attached()[0]->setCount(0);
+  ESP32Encoder::attached()[1]->setCount(0);
+  Serial.output.clear();
+}
+
 TEST_F(Esp32Board, KeepsThePinItDrewAtFirstBootInFlash) {
   char kept[8] = {};
   Preferences store;

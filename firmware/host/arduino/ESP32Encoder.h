@@ -15,6 +15,12 @@ class ESP32Encoder {
     b_ = b;
     pins().push_back(a);
     pins().push_back(b);
+    attached().push_back(this);
+  }
+  // Every encoder attached, in order (host tests turn their wheels with setCount).
+  static std::vector<ESP32Encoder*>& attached() {
+    static std::vector<ESP32Encoder*> encoders;
+    return encoders;
   }
   // Every pin an encoder was attached to (host tests).
   static std::vector<int>& pins() {
