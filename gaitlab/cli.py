@@ -437,18 +437,19 @@ class _PipeSafe:
         try:
             return int(self._stream.write(text))
         except BrokenPipeError:
-            from gaitlab.console import silence
-
-            silence(self._stream)
+            self._reader_gone()
             return len(text)
 
     def flush(self) -> None:
         try:
             self._stream.flush()
         except BrokenPipeError:
-            from gaitlab.console import silence
+            self._reader_gone()
 
-            silence(self._stream)
+    def _reader_gone(self) -> None:
+        from gaitlab.console import silence   # here: the quick commands import no console
+
+        silence(self._stream)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._stream, name)
@@ -481,10 +482,11 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
     registry.warn_failures()
     checked = not any(arg.split("=")[0] in _HYDRA_OWN_FLAGS for arg in argv)
     overrides = [a for a in argv if a not in _MULTIRUN_FLAGS]
-    os.environ[SWEPT_ENV] = ",".join(_swept_keys(overrides))  # jobs in other processes see it too
+    swept = _swept_keys(overrides)
+    os.environ[SWEPT_ENV] = ",".join(swept)  # jobs in other processes see it too
     # keys the command line sets to one value: an experiment preset's sweep over them does not happen
     os.environ[FIXED_ENV] = ",".join(k for k in (o.partition("=")[0].lstrip("+~") for o in overrides if "=" in o)
-                                     if k not in _swept_keys(overrides))
+                                     if k not in swept)
     if checked:
         registry.check_choices(overrides)  # before Hydra is even imported
 

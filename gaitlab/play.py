@@ -15,7 +15,6 @@ column per joint, in degrees, rounded to the robot's resolution as the robot wou
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import json
 import sys
@@ -27,7 +26,7 @@ import numpy as np
 
 from gaitlab import console
 from gaitlab.composition import RunPlan
-from gaitlab.errors import ConfigError, GaitlabError
+from gaitlab.errors import ConfigError
 from gaitlab.events import Outcome
 from gaitlab.operator import operator_for
 from gaitlab.recording import Record
@@ -60,16 +59,8 @@ def main(argv: list[str]) -> int:
         console.say(f"joint table of {source}: {args.export}")
     if not args.repeat:
         return 0
-    made = not out_dir.exists()
-    try:
-        with locked(out_dir, command_line()):
-            played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
-    except GaitlabError:
-        if made:   # refused before it wrote anything (a robot that would not connect): no empty folder left
-            for folder in (out_dir, out_dir.parent) if not args.out else (out_dir,):
-                with contextlib.suppress(OSError):
-                    folder.rmdir()   # only if empty
-        raise
+    with locked(out_dir, command_line()):   # refused before it wrote anything: it leaves no folder
+        played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
     console.say(summary_line(played, source, plan))
     console.say(f"record: {run.record_path}")
     return 0 if measured_any(played) else 2

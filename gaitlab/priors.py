@@ -83,14 +83,15 @@ def absolute(setting: str) -> str:
 
 
 def load(setting: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig,
-         protocol: Any = None) -> tuple[PriorRun, ...]:
-    """Read every run the setting names and check it against this run's plugin ``choices``;
-    ``read_config`` rebuilds a record's config (composition's ``config_from_yaml``, which calls this)."""
+         protocol: Any) -> tuple[PriorRun, ...]:
+    """Read every run the setting names and check it against this run's plugin ``choices`` and
+    trial ``protocol``; ``read_config`` rebuilds a record's config (composition's
+    ``config_from_yaml``, which calls this)."""
     return tuple(_load_one(path, choices, registry, read_config, protocol) for path in paths(setting))
 
 
 def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: ReadConfig,
-              protocol: Any = None) -> PriorRun:
+              protocol: Any) -> PriorRun:
     from gaitlab.recording import read_record
     from gaitlab.runfolder import find_record
 
@@ -107,8 +108,8 @@ def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: R
     if not told:
         raise RecordError(f"prior={given}: {path} has no trial its optimiser was told (a `gaitlab play` record, "
                           f"or a run stopped before its first trial); give a run with told trials")
-    same = _same_world(theirs, choices, registry, read_config) and (   # and the same trials (what a fitness sums)
-        protocol is None or not Protocol.differences(_settings(protocol), _settings(theirs.protocol)))
+    same = _same_world(theirs, choices, registry, read_config) and \
+        not Protocol.differences(_settings(protocol), _settings(theirs.protocol))   # the same trials: what a fitness sums
     return PriorRun(given, str(path.resolve()), _robot_label(theirs.robot), same,
                     tuple(tuple(float(x) for x in p) for p, _ in told), tuple(float(v) for _, v in told if v is not None))
 

@@ -114,15 +114,23 @@ def check_record_name(name: str, where: str = "") -> None:
 
 @contextlib.contextmanager
 def locked(folder: Path, doing: str) -> Iterator[None]:
-    """Hold ``folder``'s lock while the block runs; FolderBusyError if another process holds it."""
+    """Hold ``folder``'s lock while the block runs; FolderBusyError if another process holds it.
+    The folders it makes for that (``folder`` and missing parents) go again if nothing was written
+    in them: a command refused before it wrote (a play whose robot would not connect) leaves none."""
+    made = [p for p in (folder, *folder.parents) if not p.exists()]   # deepest first
     folder.mkdir(parents=True, exist_ok=True)
-    fd = _acquire(folder / LOCK_NAME, doing)
     try:
-        yield
+        fd = _acquire(folder / LOCK_NAME, doing)
+        try:
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(folder / LOCK_NAME)  # while held: the next process makes a fresh file
+            os.close(fd)
     finally:
-        with contextlib.suppress(OSError):
-            os.unlink(folder / LOCK_NAME)  # while held: the next process makes a fresh file
-        os.close(fd)
+        for empty in made:
+            with contextlib.suppress(OSError):
+                empty.rmdir()   # only if empty
 
 
 def holder(folder: Path) -> str | None:

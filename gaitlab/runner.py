@@ -105,11 +105,11 @@ def _check_prior_fitness(optimiser: Optimiser[Any], fitness: Fitness[Any], names
 
 
 def _check_prior_protocol(optimiser: Optimiser[Any], protocol: Protocol, names: dict[str, str]) -> None:
-    theirs = optimiser.scored_under()
+    theirs = optimiser.scored_under() or {}
     ours = dataclasses.asdict(protocol)
-    differ = Protocol.differences(ours, theirs) if theirs else []
+    differ = Protocol.differences(ours, theirs)
     if differ:
-        given = " ".join(f"protocol.{k}={theirs[k]}" for k in differ)   # type: ignore[index]
+        given = " ".join(f"protocol.{k}={theirs[k]}" for k in differ)
         now = ", ".join(f"{k}={ours[k]}" for k in differ)
         raise ConfigError(f"the prior of {names['optimiser']} was measured with {given}, but this run has {now}: its "
                           f"values measure other trials; run with {given}, or make the prior (for ite: its map) "
@@ -164,6 +164,7 @@ class Run:
         self.executor = TrialExecutor(self.plugins.gait, self.plugins.fitness, self.plugins.robot,
                                       run_plan.protocol, run_plan.settings, self.plugins.names)
         self.executor.live = _guarded(samples) if samples else None  # a hook may be false: nobody watches
+        self._replayed_attempts = self._attempts_before_time_ran_out()
         self.pace = self._new_pace()
         self.trials: list[Measured] = []
         #: every event the record held when this process took the run over (a resume's: closed
@@ -177,16 +178,20 @@ class Run:
         self.optimiser_stopped = ""  # why the optimiser ended the search before the budget ('' if it did not)
 
     def _new_pace(self) -> Pace:
-        """The run's clock; on a robot replaying a run that ran out of budget_minutes (the same
-        limit), the limit falls after as many attempts as the logged run made, so the replay stops
-        where the run did."""
+        """The run's clock (a resume's starts when its loop does)."""
+        return Pace(self.settings.budget_minutes, self._replayed_attempts)
+
+    def _attempts_before_time_ran_out(self) -> int | None:
+        """On a robot replaying a run that ran out of budget_minutes (the same limit), the attempts
+        the logged run made: the replay's limit falls there, so it stops where the run did."""
         log = type(self.robot).replays(self.plan.choices["robot"].config) if self.settings.budget_minutes else ""
-        if log and os.path.isfile(log):
-            logged = read_record(log)
-            stopped = logged.recommendation.stopped if logged.recommendation else ""
-            if stopped == f"budget_minutes={self.settings.budget_minutes:g} reached":
-                return Pace(self.settings.budget_minutes, len([e for e in logged.events if e.event.kind is not Kind.PLAY]))
-        return Pace(self.settings.budget_minutes)
+        if not (log and os.path.isfile(log)):
+            return None
+        logged = read_record(log)
+        stopped = logged.recommendation.stopped if logged.recommendation else ""
+        if stopped != f"budget_minutes={self.settings.budget_minutes:g} reached":
+            return None
+        return len([e for e in logged.events if e.event.kind is not Kind.PLAY])
 
     @property
     def settings(self) -> RunConfig:

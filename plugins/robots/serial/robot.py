@@ -58,8 +58,9 @@ class SerialConfig:
                                        help=f"highest angle per servo id 0-{SERVO_COUNT - 1}: checked on the host "
                                             "and, for mapped servos, enforced by the board (inside its "
                                             "compiled limits); a value set here wins over a calibrated one")
-    limits_file: str = setting("", path=(saved_limits.OFF,), help="calibrated limits of the board: '' = $XDG_CONFIG_HOME/gaitlab/limits/"
-                                        "<board id>.json (~/.config without XDG_CONFIG_HOME), a path, or off")
+    limits_file: str = setting("", path=(saved_limits.OFF,),
+                               help="calibrated limits of the board: '' = $XDG_CONFIG_HOME/gaitlab/limits/"
+                                    "<board id>.json (~/.config without XDG_CONFIG_HOME), a path, or off")
     rest_pose_deg: dict[str, int] = setting({"left.1": 90, "left.2": 160, "left.3": 90,
                                              "right.1": 90, "right.2": 20, "right.3": 90},
                                             help="joint name -> servo angle of the rest pose (legs lifted)")
@@ -370,7 +371,7 @@ class SerialRobot(Robot[SerialConfig]):
                 faults.append({"attempt": attempt, "fault": str(fault), "after_s": round(time.monotonic() - started, 3),
                                "moving": self._moving})
                 if self._moving:
-                    raise self._fault_while_moving(trial_index, faults) from None
+                    raise self._fault_while_moving(faults) from None
                 if attempt < self.config.trial_attempts:
                     faults[-1]["recovery"] = self._recover(fault)
                 continue
@@ -383,7 +384,7 @@ class SerialRobot(Robot[SerialConfig]):
                              f"(last: {faults[-1]['fault']}); check the link to {self.config.port} or raise "
                              f"robot.trial_attempts", faults)
 
-    def _fault_while_moving(self, trial_index: int, faults: list[dict[str, Any]]) -> LinkFaultError:
+    def _fault_while_moving(self, faults: list[dict[str, Any]]) -> LinkFaultError:
         """The link failed once the robot moved: recover the link for the next attempt, and say so."""
         try:
             faults[-1]["recovery"] = self._recover(LinkFault(faults[-1]["fault"]))
