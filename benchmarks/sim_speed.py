@@ -1,7 +1,10 @@
 """How fast the simulators run: simulated seconds per wall second for a full trial.
 
 A full trial is the default protocol's 15 s gait (200 steps x 0.025 s x 3 cycles) followed by
-the runner's 3 s rest, 18 s in all, timed on one core. Each row times a few trials of a walking
+the runner's 3 s rest, 18 s in all, timed on one core. A simulator simulates the trial's
+settling (``robot.settle_s``) and its gait, not the rest: every trial puts the robot down afresh,
+so a rest's physics would never be seen (``simulated s``; ``physics x real time`` is the
+simulated seconds over the best CPU time, the engine's own speed on this model). Each row times a few trials of a walking
 two-leg table (one stride a table: joint 1 swings +-60 degrees, joint 2 lifts in quadrature;
 trials differ only in their noise): the median wall and CPU time, and the best CPU time, which
 is the row's speed on a quiet core (the machine is shared: other work slows the median and, on
@@ -268,16 +271,18 @@ def main() -> None:
         for k, (case, robot) in enumerate(zip(cases, robots)):
             times[k].append(time_trial(robot, case[1], i))
     print(f"load average before: {load_before:.1f}, after: {os.getloadavg()[0]:.1f} (on {os.cpu_count()} cores)\n")
-    print("| engine | model | ground | noise | sim s | wall ms | CPU ms | best CPU ms | x real time | x real time, best | "
-          "in MuJoCo |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
-    for (engine, model, ground, noise), measured in zip(cases, times):
-        sim_s = table(model)[1].trial_s
+    print("| engine | model | ground | noise | trial s | simulated s | wall ms | CPU ms | best CPU ms | x real time | "
+          "x real time, best | physics x real time, best | in MuJoCo |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for (engine, model, ground, noise), measured, robot in zip(cases, times, robots):
+        protocol = table(model)[1]
+        trial_s, simulated_s = protocol.trial_s, robot.config.settle_s + protocol.gait_s
         wall, cpu, stepping = (statistics.median(column) for column in zip(*measured))
         best = min(c for _, c, _ in measured)
         share = f"{100 * stepping / wall:.0f}%" if engine == "mujoco" else "-"
-        print(f"| {engine} | {model} | {ground} | {'on' if noise else 'off'} | {sim_s:.1f} | {wall * 1e3:.1f} | "
-              f"{cpu * 1e3:.1f} | {best * 1e3:.1f} | {sim_s / wall:.0f} | {sim_s / best:.0f} | {share} |")
+        print(f"| {engine} | {model} | {ground} | {'on' if noise else 'off'} | {trial_s:.1f} | {simulated_s:.1f} | "
+              f"{wall * 1e3:.1f} | {cpu * 1e3:.1f} | {best * 1e3:.1f} | {trial_s / wall:.0f} | {trial_s / best:.0f} | "
+              f"{simulated_s / best:.0f} | {share} |")
     if args.profile:
         print()
         profile([case for case in cases if case[0] == "mujoco"])

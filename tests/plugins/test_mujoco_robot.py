@@ -409,7 +409,7 @@ def test_bad_settings_raise_one_line_config_errors(settings, match):
 
 def test_rest_and_describe():
     r = robot()
-    r.rest(0.5)  # before any trial: puts the robot down first
+    r.rest(0.5)  # before any trial too
     r.run_trial(STILL, PROTOCOL, 0)
     r.rest(3.0)
     facts = r.describe()
@@ -417,3 +417,20 @@ def test_rest_and_describe():
     assert facts["geometry"]["encoder_ppr"] == 400 and facts["degrees_of_freedom"] == 16
     r.close()
     assert not r.connected
+
+
+def test_a_rest_simulates_nothing_and_the_next_trial_is_the_same_without_it():
+    """Every trial puts the robot down afresh, so a rest's physics would never be seen: a rest
+    builds and steps no world, and the trials around rests are those of a robot that never rested."""
+    rested, fresh = robot(noise=True), robot(noise=True)
+    rested.rest(3.0)
+    assert rested.placement is None  # nothing was put down, let alone simulated
+    first = rested.run_trial(STILL, PROTOCOL, 0)
+    stepped = rested.placement
+    rested.rest(3.0)
+    assert rested.placement is stepped  # the trial's world, left as the trial ended
+    second = rested.run_trial(STILL, PROTOCOL, 1)
+    for rested_tel, index in ((first, 0), (second, 1)):
+        alone = fresh.run_trial(STILL, PROTOCOL, index)
+        np.testing.assert_array_equal(rested_tel.encoder_counts, alone.encoder_counts)
+        np.testing.assert_array_equal(rested_tel.signals["pose"].values, alone.signals["pose"].values)

@@ -39,8 +39,8 @@ leg, the coxa's arc turns the robot: a gripping foot sweeping back ahead of the 
 away from the leg (as in the pymunk robot and report 9.2.3), behind the hip towards it (the
 foot moves inwards along its arc and pushes the nose out), which the side view cannot show.
 
-Trials. Each trial puts the robot down at the start line with the legs at rest (``settle_s``),
-then plays the table ``protocol.cycles`` times inside one MuJoCo rollout at ``physics_hz``; the
+Trials. Each trial puts the robot down at the start line with the legs at rest (``settle_s``;
+so the rest between trials is not simulated, ``rest()`` returns at once), then plays the table ``protocol.cycles`` times inside one MuJoCo rollout at ``physics_hz``; the
 state is sampled as each command starts. A chassis tilted more than ``topple_deg`` from upright
 at a sample ends the trial there: ``Telemetry.outcome = "toppled"``, with the tilt and the time
 in the reason and ``info["toppled_at_s"]``; the run's ``outcomes.toppled`` rule applies (default:
@@ -69,10 +69,10 @@ wheel's ground truth), ``yaw``, ``imu``, ``joint_deg`` (what the servos' potenti
 See :mod:`.signals`. ``gaitlab report`` draws the walk with MuJoCo's renderer (headless EGL or
 OSMesa, :mod:`.engine`), replaying the trial; without OpenGL it draws the side-view schematic.
 
-Speed: about half the pymunk robot's (a full 18 s trial in about 61-65 ms of CPU on a quiet
-core, 280-300x real time; 95% of it inside MuJoCo's stepping, the constraint solver the largest
-part); the lawn's height field costs nearly twice that (about 150x: its collision tests, one per
-prism under a part, and the extra contacts they make). ``benchmarks/sim_speed.py --profile`` measures it;
+Speed: about half the pymunk robot's (a full 18 s trial, of which 15.3 s are simulated, in
+about 46 ms of CPU on a quiet core, about 390x real time; 95% of it inside MuJoCo's stepping, the
+constraint solver the largest part); the lawn's height field costs nearly twice that (about
+210x: its collision tests, one per prism under a part, and the extra contacts they make). ``benchmarks/sim_speed.py --profile`` measures it;
 ``benchmarks/engines.py`` compares the engines (``benchmarks/RESULTS-engines.md``).
 
 The exploit detector (:mod:`gaitlab.exploits`) is trained on both engines' trials; it flags

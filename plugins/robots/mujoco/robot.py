@@ -82,11 +82,9 @@ class MujocoRobot(Robot[MujocoConfig]):
         super().close()
 
     def rest(self, seconds: float) -> None:
-        """Lift the legs to the rest pose (the robot sits on its wheels and caster) and hold it."""
-        if self.placement is None:
-            self.placement = self._place(noises.nominal(len(JOINTS)))
-        self.placement.command(self.platform.rest_ctrl)
-        self.placement.step(round(seconds * self.config.physics_hz))
+        """Rest between trials, which a simulator need not simulate: every trial puts the robot
+        down afresh at the start line (settled, with that trial's seeded noise), so nothing a rest
+        would simulate is ever seen. It returns at once, as the replay robot's does."""
 
     def _run_trial(self, table: JointTable, protocol: Protocol, trial_index: int) -> Telemetry:
         self._check_joints(table)

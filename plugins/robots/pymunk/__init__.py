@@ -43,7 +43,9 @@ A walking gait's fitness varies by about 4-12% (coefficient of variation) over t
 ground, 25-40% on grass.
 
 Trials. Each trial builds a fresh space with the robot at the start line, legs in the rest
-pose, settles it for ``settle_s`` and then plays the table ``protocol.cycles`` times. Modes of
+pose, settles it for ``settle_s`` and then plays the table ``protocol.cycles`` times. So the
+rest between trials is not simulated (``rest()`` returns at once): nothing it simulated would be
+seen. Modes of
 report 9.2 are config: ``legs=left|right``, ``locked_joints=[1,2]``, ``caster=false``.
 
 Wheel spin (report 9.1.6). A wheel off the ground for more than a few samples keeps only its

@@ -75,11 +75,9 @@ class PymunkRobot(Robot[PymunkConfig]):
         super().close()
 
     def rest(self, seconds: float) -> None:
-        """Lift the legs to the rest pose (the robot sits on its wheels and caster) and hold it."""
-        if self.world is None:
-            self.world = self._place(noises.nominal(len(self.world_cls.names)))
-        self.world.command(self._rest_angles())
-        self.world.run(round(seconds * self.config.physics_hz))
+        """Rest between trials, which a simulator need not simulate: every trial puts the robot
+        down afresh at the start line (settled, with that trial's seeded noise), so nothing a rest
+        would simulate is ever seen. It returns at once, as the replay robot's does."""
 
     def _run_trial(self, table: JointTable, protocol: Protocol, trial_index: int) -> Telemetry:
         columns = self._columns(table)
