@@ -143,8 +143,17 @@ class OutcomeRule:
     penalty: float = setting(0.0, low=-1e12, high=1e12, help="the fitness told for a penalised trial")
 
 
-def _rule(retries: int, then: str, penalty: float = 0.0) -> Any:
-    return field(default_factory=lambda: OutcomeRule(retries, then, penalty))
+@dataclass
+class RefusedRule(OutcomeRule):
+    """The rule for a refused trial: never run again (the same table would be refused again), so
+    its ``retries`` is always 0 and setting it is refused rather than ignored."""
+
+    retries: int = setting(0, low=0, high=0, help="always 0: a refused trial is never run again (the same table "
+                                                  "would be refused again)")
+
+
+def _rule(retries: int, then: str, penalty: float = 0.0, rule: type[OutcomeRule] = OutcomeRule) -> Any:
+    return field(default_factory=lambda: rule(retries, then, penalty))
 
 
 @dataclass
@@ -153,7 +162,7 @@ class OutcomesConfig:
 
     invalid: OutcomeRule = _rule(1, "penalise")      # rejected by the operator: once more, then penalise
     toppled: OutcomeRule = _rule(0, "penalise")      # the robot fell: the gait did it, penalise
-    refused: OutcomeRule = _rule(0, "penalise")      # beyond the joint limits: never retried, penalise
+    refused: RefusedRule = _rule(0, "penalise", rule=RefusedRule)   # beyond the joint limits: never retried
     link_fault: OutcomeRule = _rule(3, "stop")       # the link failed for good: retry, then stop (resumable)
     aborted: OutcomeRule = _rule(0, "drop")          # a safety stop says nothing about the gait
     suspect: OutcomeRule = _rule(0, "penalise")      # the exploit detector fired: penalise and flag it
@@ -295,9 +304,20 @@ class RunConfig:
 
 def check_run_config(config: RunConfig) -> None:
     """Check the run-level settings (plugin settings are checked by their plugins' schemas)."""
+    check_refusals_not_retried(config.outcomes)
     for section in ("protocol", "outcomes", "exploits", "retest", "console", "web", "foxglove", "repertoire"):
         check_config(getattr(config, section), section)
     for key in ("budget", "seed", "budget_minutes", "operator", "limits"):
         meta = {f.name: f.metadata for f in dataclasses.fields(RunConfig)}[key]
         _check_value(key, getattr(config, key), meta)
     check_record_name(config.record)
+
+
+def check_refusals_not_retried(outcomes: OutcomesConfig) -> None:
+    """Refuse ``outcomes.refused.retries`` other than 0 with the reason, not just its range: a
+    refused table was never played, and the same table would be refused again."""
+    retries = outcomes.refused.retries
+    if retries != 0:
+        raise ConfigError(f"outcomes.refused.retries={retries} cannot be set: a refused trial is never retried "
+                          f"(nothing was played, and the same table would be refused again); leave it at 0 "
+                          f"(outcomes.refused.retries=0) and choose what is told with outcomes.refused.then")

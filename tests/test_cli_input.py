@@ -79,6 +79,22 @@ def test_the_slurm_launcher_without_slurm(outside):
     assert "login node" in line and "pip install 'gaitlab[cluster]'" in line
 
 
+# ----------------------------------------------------------------------------- outcome rules
+
+
+@pytest.mark.parametrize("args", [("outcomes.refused.retries=2",), ("-m", "seed=0,1", "outcomes.refused.retries=1")])
+def test_retries_of_a_refused_trial_are_refused_since_a_refusal_is_never_retried(outside, args):
+    line = assert_refused_before_any_trial(outside, *args)
+    assert "outcomes.refused.retries=" in line and "a refused trial is never retried" in line
+    assert "outcomes.refused.retries=0" in line and "out of range" not in line
+
+
+def test_retries_of_a_refused_trial_at_0_are_still_accepted(outside):
+    ran = run_gaitlab("outcomes.refused.retries=0", "budget=1", "protocol.cycles=1", "protocol.steps=20",
+                      "protocol.rest_s=0", "optimiser=random", "hydra.run.dir=run", cwd=outside)
+    assert ran.code == 0, ran.stderr
+
+
 # ----------------------------------------------------------------------------- unknown keys
 
 

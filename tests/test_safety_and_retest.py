@@ -26,7 +26,7 @@ def make(out, *overrides, limits=None):
 
 
 def test_a_table_beyond_the_joint_limits_is_refused_before_the_robot_moves(tmp_path):
-    run = make(tmp_path, "budget=3", "limits=refuse", "outcomes.refused.retries=2", "outcomes.refused.penalty=-9",
+    run = make(tmp_path, "budget=3", "limits=refuse", "outcomes.refused.penalty=-9",
                limits={"left.2": (89.0, 91.0)})
     ran = []
     robot_run = run.robot.run_trial
