@@ -9,7 +9,9 @@ robot. Each repetition is an event of kind ``play`` (``RUN/play/DATE_TIME/trials
 numbered from 1, so a simulator's per-trial noise differs between repetitions; the summary is
 their mean and spread. A repetition the robot refused (a joint beyond its limits) or that went
 wrong says why on its line, as in a run. The exported table is one cycle: a row per step, a
-column per joint, in degrees, rounded to the robot's resolution as the robot would play it.
+column per joint, in degrees, as the robot would be sent it: rounded to its resolution and
+clipped to its joint limits (``limits=clip``; under ``limits=refuse`` a table beyond them is
+refused, since nothing would be played).
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ def main(argv: list[str]) -> int:
               operator=operator_for(plan.settings, plan.choices["robot"].info.cls) if args.repeat else None)
     if args.export:
         export_table(run, policy, Path(args.export))
-        console.say(f"joint table of {source}: {args.export}")
+        console.say(export_line(run, policy, source, args.export))
     if not args.repeat:
         return 0
     with locked(out_dir, command_line()):   # refused before it wrote anything: it leaves no folder
@@ -74,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="play trial K's policy (K from 1, as the live lines number trials) instead of the "
                              "recommendation")
     parser.add_argument("--repeat", type=_count, default=5, help="repetitions on the robot (0: none)")
-    parser.add_argument("--export", default="", help="write the joint table to FILE (.csv or .json)")
+    parser.add_argument("--export", default="", help="write one cycle of the joint table the robot would play to FILE (.csv or "
+                             ".json): rounded to its resolution, clipped to its joint limits (limits=clip)")
     parser.add_argument("--force", action="store_true", help="let --export replace an existing file")
     parser.add_argument("--out", default="", help="folder of the play record (default RUN/play/DATE_TIME)")
     return parser
@@ -128,14 +131,17 @@ def check_new_folder(folder: Path, option: str) -> None:
 
 
 def export_table(run: Run, policy: np.ndarray, path: Path) -> None:
-    """One cycle of the gait's joint table as CSV (a row per step) or JSON."""
-    steps, period = run.plan.protocol.steps, run.plan.protocol.step_period_s
-    table = run.gait.render(policy, steps)
-    if run.robot.resolution_deg:
-        table.angles[...] = np.round(table.angles / run.robot.resolution_deg) * run.robot.resolution_deg
+    """One cycle of the joint table the robot would play, as CSV (a row per step) or JSON: the
+    trial pipeline's own table (rounded to the robot's resolution, clipped to its joint limits
+    under ``limits=clip``), so the file holds what a repetition sends, not the gait's raw angles."""
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".json"):
         raise ConfigError(f"--export {path}: give a file ending in .csv or .json")
+    try:
+        table = run.executor.table_to_play(policy)
+    except ConfigError as refused:   # limits=refuse: there is no table to export
+        raise ConfigError(f"--export {path}: {refused}") from None
+    period = run.plan.protocol.step_period_s
     try:
         if suffix == ".json":
             path.write_text(json.dumps(_table_json(run, policy, table, period), indent=1) + "\n")
@@ -143,6 +149,14 @@ def export_table(run: Run, policy: np.ndarray, path: Path) -> None:
             _write_csv(path, table, period)
     except OSError as exc:
         raise ConfigError(f"--export {path}: cannot write it ({exc.strerror})") from None
+
+
+def export_line(run: Run, policy: np.ndarray, source: str, path: str) -> str:
+    """What was exported: whose table, for which robot, and where the limits changed it."""
+    robot = run.plan.choices["robot"].info.name
+    clipped = run.executor.clipped(policy)
+    changed = f" ({'; '.join(clipped)})" if clipped else ""
+    return f"joint table of {source} as robot {robot} would play it{changed}: {path}"
 
 
 def _write_csv(path: Path, table: Any, period: float) -> None:
@@ -156,7 +170,8 @@ def _write_csv(path: Path, table: Any, period: float) -> None:
 def _table_json(run: Run, policy: np.ndarray, table: Any, period: float) -> dict[str, Any]:
     return {"gait": run.gait.name, "policy": policy.tolist(), "physical": run.executor.physical(policy),
             "steps": table.steps, "step_period_s": period, "joints": list(table.joints),
-            "angles_deg": np.round(table.angles, 4).tolist()}
+            "angles_deg": np.round(table.angles, 4).tolist(), "resolution_deg": run.robot.resolution_deg,
+            "limits": run.plan.settings.limits, "clipped": run.executor.clipped(policy)}
 
 
 def summary_line(played: list[Measured], source: str, plan: RunPlan) -> str:

@@ -35,7 +35,7 @@ import orjson
 
 from gaitlab import exploits
 from gaitlab.contracts import Fitness, Gait, JointTable, Protocol, Robot, Score, Telemetry
-from gaitlab.errors import ConfigError, LinkFaultError, RobotError
+from gaitlab.errors import ConfigError, LinkFaultError, PluginError, RobotError
 from gaitlab.events import Kind, Outcome, Stage, TrialEvent, robot_index
 
 #: told of an attempt's encoder samples while its trial runs: (the attempt's event, t, counts)
@@ -109,6 +109,17 @@ class TrialExecutor:
                 notes.append(f"{joint} {outside} of {table.steps} steps {what} [{low:g}, {high:g}] deg")
         return notes
 
+    def table_to_play(self, policy: np.ndarray) -> JointTable:
+        """The table the robot would be sent for ``policy``, as :meth:`attempt` makes it (rendered,
+        rounded to the robot's resolution, within its limits), or the one-line reason it would
+        send none: a gait fault (:class:`PluginError`) or a refusal under ``limits=refuse``."""
+        try:
+            return self._table(policy)
+        except _Closed as closed:
+            if closed.outcome is Outcome.FAULT:
+                raise PluginError(closed.reason) from None
+            raise ConfigError(f"the robot would not play it: {closed.reason}") from None
+
     def attempt(self, kind: Kind, number: int, attempt: int, policy: np.ndarray) -> Measured:
         """Run one attempt and return its event (outcome, fitness, timings) and telemetry."""
         event = TrialEvent(kind=kind, number=number, policy=np.asarray(policy, dtype=float).tolist(), attempt=attempt,
@@ -117,7 +128,7 @@ class TrialExecutor:
         t0 = time.monotonic()
         table = None
         try:
-            table = self._limited(self._rounded(self._render(policy)))
+            table = self._table(policy)
             telemetry = self._play(table, event)
             score = self._score(telemetry)
         except _Closed as closed:
@@ -126,6 +137,9 @@ class TrialExecutor:
         return Measured(event, telemetry)
 
     # ------------------------------------------------------------------ the stages
+
+    def _table(self, policy: np.ndarray) -> JointTable:
+        return self._limited(self._rounded(self._render(policy)))
 
     def _render(self, policy: np.ndarray) -> JointTable:
         steps, joints = self.protocol.steps, tuple(self.gait.joints)

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from helpers import run_gaitlab
+from helpers import refusal, run_gaitlab
 from gaitlab.events import Outcome
 from gaitlab.recording import read_record
 from gaitlab.registry import Registry
@@ -54,16 +54,38 @@ def test_export_the_joint_table_without_a_robot(run_folder):
     with open(cwd / "g.csv") as stream:
         rows = list(csv.reader(stream))
     table = json.loads((cwd / "g.json").read_text())
-    gait = Registry.load().get("gait", "osc").cls()
-    expected = gait.render(np.array(table["policy"]), 200)
-    assert rows[0] == ["step", "t_s", *(f"{j}_deg" for j in expected.joints)]
-    assert len(rows) == 201 and table["steps"] == 200 and table["joints"] == list(expected.joints)
-    np.testing.assert_allclose(np.array(rows[1:], dtype=float)[:, 2:], expected.angles, atol=1e-4)
-    np.testing.assert_allclose(table["angles_deg"], expected.angles, atol=1e-4)
+    joints = Registry.load().get("gait", "osc").cls().joints
+    assert rows[0] == ["step", "t_s", *(f"{j}_deg" for j in joints)]
+    assert len(rows) == 201 and table["steps"] == 200 and table["joints"] == list(joints)
+    np.testing.assert_allclose(np.array(rows[1:], dtype=float)[:, 2:], table["angles_deg"], atol=1e-4)
     assert table["policy"] == read_record(run_folder / "trials.mcap").recommendation.policy
     again = run_gaitlab("play", str(run_folder), "--repeat", "0", "--export", "g.csv", cwd=cwd)
     assert again.code == 2 and "g.csv exists; give another file name, or --force" in again.stderr
     assert run_gaitlab("play", str(run_folder), "--repeat", "0", "--export", "g.csv", "--force", cwd=cwd).code == 0
+
+
+def test_the_export_is_the_table_a_repetition_sends_the_robot_clipped_to_its_limits(run_folder, tmp_path):
+    """The recommended osc gait swings past the platform's joint limits: the file holds the
+    clipped table the robot played (its /command), not the gait's own angles."""
+    result = run_gaitlab("play", str(run_folder), "--repeat", "1", "--export", str(tmp_path / "g.csv"),
+                         "--out", str(tmp_path / "p"), cwd=run_folder.parent)
+    assert result.code == 0, result.stderr
+    with open(tmp_path / "g.csv") as stream:
+        exported = np.array(list(csv.reader(stream))[1:], dtype=float)[:, 2:]
+    played = read_record(tmp_path / "p" / "trials.mcap").plays[0].telemetry.command_deg
+    np.testing.assert_allclose(exported, played[:200], atol=1e-3)  # the record keeps 3 decimals
+    policy = np.array(read_record(run_folder / "trials.mcap").recommendation.policy)
+    own = Registry.load().get("gait", "osc").cls().render(policy, 200).angles
+    assert np.abs(own - exported).max() > 1.0  # the limits changed it
+    assert "as robot pymunk would play it (" in result.stdout and "clipped to [" in result.stdout
+
+
+def test_an_export_under_limits_refuse_of_a_table_beyond_the_limits_is_one_line(run_folder, tmp_path):
+    result = run_gaitlab("play", str(run_folder), "--repeat", "0", "--export", str(tmp_path / "g.csv"),
+                         "limits=refuse", cwd=run_folder.parent)
+    line = refusal(result)
+    assert "the robot would not play it: " in line and "outside its limits" in line and "limits=clip" in line
+    assert not (tmp_path / "g.csv").exists()
 
 
 @pytest.mark.parametrize("args, expected", [
