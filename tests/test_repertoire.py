@@ -23,7 +23,7 @@ from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from mcap.reader import make_reader
 
-from helpers import run_gaitlab, start_gaitlab
+from helpers import refusal, run_gaitlab, start_gaitlab
 from gaitlab import composition, runner
 from gaitlab.checks import check_optimiser
 from gaitlab.errors import ConfigError
@@ -130,6 +130,14 @@ def test_report_draws_the_map_as_a_heat_map(tiny_map):
     for (i, j), value in np.ndenumerate(drawn):
         here = repertoire.fitness[(repertoire.cells[:, 0] == i) & (repertoire.cells[:, 1] == j)]
         assert (np.isnan(value) and here.size == 0) or value == here.max()
+
+
+@pytest.mark.parametrize("given", ["map", "map/repertoire.mcap"])
+def test_serve_of_a_map_says_it_is_a_map_and_that_report_draws_it(tiny_map, given):
+    result = run_gaitlab("serve", given, "--port", "0", cwd=tiny_map.parent, timeout=60)
+    line = refusal(result)
+    assert f"{given} is a behaviour-performance map" in line and f"`gaitlab report {given}` draws the map" in line
+    assert "holds no" not in line
 
 
 def test_a_real_robot_is_refused_in_one_line(outside):

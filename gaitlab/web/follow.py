@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shlex
 import threading
 import time
 from pathlib import Path
@@ -18,7 +19,7 @@ from typing import Any
 
 from gaitlab.errors import CommandParser, ConfigError, GaitlabError
 from gaitlab.recording import Record, read_record
-from gaitlab.runfolder import DEFAULT_RECORD, run_records
+from gaitlab.runfolder import DEFAULT_RECORD, MAP_RECORD, run_records
 from gaitlab.web.state import JobState
 
 LOG = logging.getLogger("gaitlab")
@@ -88,6 +89,17 @@ def fill(job: JobState, record: Record) -> None:
     job.end(state, recommendation)
 
 
+def refuse_a_map(folder: Path) -> None:
+    """A map's folder (``gaitlab repertoire``) holds evaluations, not trials: the page cannot draw
+    it, so say what it is and which command draws it, rather than that it holds no run."""
+    from gaitlab.repertoire.build import is_map_folder
+
+    if is_map_folder(folder):
+        raise ConfigError(f"{folder} is a behaviour-performance map ({MAP_RECORD}, from `gaitlab repertoire`), "
+                          f"not a run; the live page shows runs and sweeps: `gaitlab report {shlex.quote(str(folder))}` "
+                          f"draws the map (map.png)")
+
+
 def main(argv: list[str]) -> int:
     from gaitlab.web.live import announce
     from gaitlab.web.server import Page
@@ -102,6 +114,7 @@ def main(argv: list[str]) -> int:
     followed = Followed(folder)
     if not folder.exists():
         raise ConfigError(f"{folder} does not exist; give a run's folder (outputs/DATE/TIME) or a multirun's")
+    refuse_a_map(folder)
     if not followed.records():
         raise ConfigError(f"{folder} holds no {DEFAULT_RECORD} (nor do its job folders); give a run's or a "
                           f"multirun's folder")
