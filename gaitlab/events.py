@@ -100,7 +100,8 @@ class TrialEvent:
     fitness: float = doc("the measured fitness (null: not measured)", default=math.nan)
     terms: dict[str, float] = doc("the terms the fitness was built from", default_factory=dict)
     told: float | None = doc("the value the optimiser was told (null: nothing told)", default=None)
-    best_so_far: float = doc("best value told up to and including this event (null: none yet)", default=math.nan)
+    best_so_far: float = doc("best fitness told as measured up to and including this event; a penalty "
+                             "is never a best (null: none yet)", default=math.nan)
     note: str = doc("the operator's note", default="")
     flags: list[str] = doc("findings, e.g. 'suspect: wheel turned without a push'", default_factory=list)
     retest: RetestOf | None = doc("re-tests only", default=None)

@@ -321,7 +321,7 @@ class Run:
             if measured.interrupted:
                 event.action, event.told = Action.STOP, None  # resume runs it again
             event.kind = Kind.TRIAL if event.action in CLOSING else Kind.ATTEMPT
-            event.best_so_far = self._best_told(event.told)
+            event.best_so_far = self._best_measured(event)
             self._record(recorder, measured)
             if measured.interrupted:
                 raise KeyboardInterrupt
@@ -342,7 +342,7 @@ class Run:
             label += f" attempt {attempt}"
         waited = 0.0
         if attempt == 1 or self.settings.console.confirm_retries:
-            best = self._best_told(None)   # nan until a trial is told: the prompt says "best -"
+            best = self._best_measured()   # nan until a trial is told as measured: the prompt says "best -"
             upcoming = Upcoming(label, best if math.isfinite(best) else None, self.eta_s(), retry_after,
                                 self.robot.button)
             waited = self._timed(lambda: self.operator.ready(upcoming))
@@ -363,7 +363,7 @@ class Run:
     def _record(self, recorder: Recorder, measured: Measured) -> None:
         """Write the attempt, show it, and rest the robot before the next one."""
         if math.isnan(measured.event.best_so_far):
-            measured.event.best_so_far = self._best_told(None)
+            measured.event.best_so_far = self._best_measured()
         recorder.write(measured.event, measured.telemetry)
         if self.progress:
             closed = measured.event.kind in (Kind.TRIAL, Kind.PLAY)  # not yet in trials/played
@@ -420,10 +420,12 @@ class Run:
         rec = self.optimiser.recommend()
         return rec, self.executor.physical(rec.policy)
 
-    def _best_told(self, also: float | None) -> float:
-        told = [m.event.told for m in self.trials if m.event.told is not None]
-        told += [also] if also is not None else []
-        return max(told, default=math.nan)
+    def _best_measured(self, closing: TrialEvent | None = None) -> float:
+        """The best fitness told as measured so far (``closing``: the trial being closed too), as
+        the summary's best single trial: a penalty told for a flagged trial is no trial's best."""
+        events = [m.event for m in self.trials] + ([closing] if closing is not None else [])
+        best = best_told(events)
+        return best.fitness if best is not None else math.nan
 
     # ------------------------------------------------------------------ time
 

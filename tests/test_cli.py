@@ -57,6 +57,24 @@ def test_run_prints_a_line_per_trial_and_a_summary_in_physical_units(outside):
     assert f"record: {outside / 'run' / 'trials.mcap'}" in result.stdout
 
 
+def test_the_live_lines_best_is_the_best_trial_told_as_measured_never_a_penalty(outside):
+    """A suspect trial penalised with a value above every measured one is no trial's best: each
+    line's best is the summary's kind, the best fitness told as measured up to that trial."""
+    result = run_gaitlab("budget=6", "optimiser=random", "protocol.cycles=1", "protocol.rest_s=0",
+                         "exploits.threshold=0.05", "outcomes.suspect.penalty=1000000", "hydra.run.dir=run", cwd=outside)
+    assert result.code == 0, result.stderr
+    events = [t.event for t in read_record(outside / "run" / "trials.mcap").trials]
+    assert any(e.told == 1e6 for e in events)   # the rule did penalise a trial
+    shown = [line.split("best")[1].split()[0] for line in result.stdout.splitlines() if line.startswith("trial ")]
+    expected = []
+    for k in range(1, len(events) + 1):
+        told = [e.fitness for e in events[:k] if e.action.value == "tell" and e.measured]
+        expected.append(f"{max(told):.1f}" if told else "-")
+    assert shown == expected and "1000000.0" not in "".join(shown)
+    recorded = [f"{e.best_so_far:.1f}" if e.best_so_far == e.best_so_far else "-" for e in events]
+    assert recorded == expected   # the record's best_so_far is the same best
+
+
 def test_record_has_every_trial_metadata_and_hydra_output(outside):
     result = run_gaitlab("budget=3", *SHORT, "hydra.run.dir=run", cwd=outside)
     assert result.code == 0, result.stderr
