@@ -24,7 +24,7 @@ A multirun (a folder of job folders, e.g. ``multirun/DATE/TIME``):
 - ``report.md``: per cell, the *true* fitness of each job's recommendation, median and
   interquartile range across seeds. On a simulator that is its mean over ``--repeats`` trials
   on the job's own robot, in the same worlds for every job (seed ``JUDGE_SEED``), once when the
-  simulator has no noise; on hardware the optimiser's own estimate (the report never drives a
+  simulator has no noise; every measured play counts, flagged ones too (the basis says how many); on hardware the optimiser's own estimate (the report never drives a
   real robot), said so. Progress is printed job by job.
 
 Every trial the report plays is recorded under ``report/`` like any other. The report refuses
@@ -40,7 +40,7 @@ import math
 import shutil
 import sys
 from collections import defaultdict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -541,11 +541,29 @@ def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDG
     folder = out / "truth" / (name or job.path.parent.name)
     played = Run(plan, folder).play(np.asarray(rec.policy, dtype=float), repeats if noisy else 1,
                                     {"source": str(job.path)})
-    values = [m.event.fitness for m in played if m.event.outcome is Outcome.OK]
-    value = float(np.mean(values)) if values else math.nan
-    if noisy:
-        return value, f"mean of {len(values)} noisy trials (seed {JUDGE_SEED})"
-    return value, "played again (the job ran noise-free)"
+    how = f"mean of {{}} noisy trials (seed {JUDGE_SEED})" if noisy else "played again (the job ran noise-free)"
+    return judged([m.event for m in played], how)
+
+
+def judged(plays: list[TrialEvent], how: str) -> tuple[float, str]:
+    """The judge's value and basis: the mean fitness of every play it measured, flagged ones
+    included (it judges the gait in fixed worlds, so each world counts as measured), and the basis
+    says how many were flagged and how many it could not measure (``how`` takes the count)."""
+    measured = [e for e in plays if e.measured]
+    value = float(np.mean([e.fitness for e in measured])) if measured else math.nan
+    count = f"{len(measured)}" if len(measured) == len(plays) else f"{len(measured)} of {len(plays)}"
+    notes = [f"{n} {outcome}, counted as measured" for outcome, n in _not_ok_counts(measured)]
+    notes += [f"{n} {outcome}, not measured" for outcome, n in _not_ok_counts(e for e in plays if not e.measured)]
+    return value, how.format(count) + "".join(f"; {note}" for note in notes)
+
+
+def _not_ok_counts(events: Iterable[TrialEvent]) -> list[tuple[str, int]]:
+    """How many events of each outcome other than ok, by outcome name."""
+    counts: dict[str, int] = defaultdict(int)
+    for event in events:
+        if event.outcome is not Outcome.OK:
+            counts[event.outcome.value] += 1
+    return sorted(counts.items())
 
 
 def multirun_markdown(folder: Path, cells: dict[tuple[str, str], list[Loaded]],

@@ -68,6 +68,34 @@ def test_multirun_report_has_the_grid_and_a_true_fitness_row_per_cell(outside):
         assert len(mine) == 2 and f"| {np.median(mine):.1f} [" in row
 
 
+def test_the_multirun_judge_counts_every_play_it_measured_and_says_which_were_flagged(outside):
+    """roll_share=0 flags every trial as rolled on its own: the judge still measured each play in
+    its worlds, so the true fitness is their mean, not "-" from leaving them out."""
+    sweep = run_gaitlab("-m", "seed=0", "budget=2", "optimiser=random", *SHORT, "exploits.roll_share=0",
+                        "exploits.roll_min_m=0", "live=false", "hydra.sweep.dir=sweep", cwd=outside)
+    assert sweep.code == 0, sweep.stderr
+    result = run_gaitlab("report", "sweep", "--repeats", "4", cwd=outside)
+    assert result.code == 0, result.stderr
+    plays = [t.event for t in read_record(outside / "sweep" / "report" / "truth" / "0" / "trials.mcap").plays]
+    assert len(plays) == 4 and all(p.outcome.value == "suspect" and p.measured for p in plays)
+    row = next(line for line in (outside / "sweep" / "report" / "report.md").read_text().splitlines()
+               if line.startswith("| random | interp4 |"))
+    assert f"| {np.mean([p.fitness for p in plays]):.1f} [" in row
+    assert f"mean of 4 noisy trials (seed {JUDGE_SEED}); 4 suspect, counted as measured" in row
+
+
+def test_the_judges_basis_says_what_it_could_not_measure():
+    from gaitlab.events import Kind, Outcome, TrialEvent
+    from gaitlab.report import judged
+
+    def play(number, **fields):
+        return TrialEvent(kind=Kind.PLAY, number=number, policy=[0.5], **fields)
+
+    plays = [play(1, fitness=10.0), play(2, fitness=20.0, outcome=Outcome.TOPPLED), play(3, outcome=Outcome.REFUSED)]
+    assert judged(plays, "mean of {} noisy trials") == \
+        (15.0, "mean of 2 of 3 noisy trials; 1 toppled, counted as measured; 1 refused, not measured")
+
+
 def test_a_sweep_with_nested_job_folders_and_its_own_record_name_is_reported_and_served(outside):
     from gaitlab.web.follow import Followed
 
