@@ -26,7 +26,7 @@ import logging
 import os
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -629,7 +629,8 @@ _OPTIONS = [
     ("--cfg job|hydra|all", "print the composed config and exit"),
     ("--hydra-help", "Hydra's own options (hydra.run.dir=PATH, hydra/launcher=joblib, ...)"),
     ("--version", "print gaitlab's version and exit"),
-    ("-h, --help", "this help; with KIND=NAME (gait=osc --help) it shows that plugin's settings"),
+    ("-h, --help", "this help; with KIND=NAME (gait=osc --help) it shows that plugin's settings, with -m "
+                   "each plugin and value the sweep chooses"),
 ]
 
 
@@ -642,8 +643,8 @@ def _help(overrides: list[str]) -> int:
     registry.warn_failures()
     registry.check_choices(overrides)
     composition.store_schemas(registry)
-    cfg = composition.compose_job(overrides, registry)
-    console.say("\n".join([_USAGE, "", *_help_commands(), "", *_help_options(), "", *_help_settings(cfg, registry)]))
+    cfgs = composition.compose_jobs(overrides, registry)
+    console.say("\n".join([_USAGE, "", *_help_commands(), "", *_help_options(), "", *_help_settings(cfgs, registry)]))
     return 0
 
 
@@ -657,27 +658,34 @@ def _help_options() -> list[str]:
     return ["options:", *(f"  {flag:<{width}}  {text}" for flag, text in _OPTIONS)]
 
 
-def _help_settings(cfg: Any, registry: Any) -> list[str]:
-    """A block per chosen plugin, then the run's own settings: key = value, help, allowed values."""
+def _help_settings(cfgs: list[Any], registry: Any) -> list[str]:
+    """A block per chosen plugin (each plugin a sweep chooses), then the run's own settings: key =
+    value (a swept key's values, comma-separated as -m takes them), help, allowed values."""
     from gaitlab.registry import KINDS
     from gaitlab.settings import RunConfig, setting_docs
 
     lines = ["plugins (KIND=NAME chooses another; `gaitlab plugins` lists where each comes from):"]
     lines += [f"  {kind:<9}  {', '.join(registry.names(kind))}" for kind in KINDS]
     for kind in KINDS:
-        info = registry.get(kind, cfg[kind].name)
-        lines += ["", f"{kind}={info.name} ({info.distribution} {info.version}): {_first_line(info.cls)}"]
-        lines += _setting_lines(setting_docs(info.cls.Config, kind), cfg)
-    lines += ["", "run settings:", *_setting_lines(setting_docs(RunConfig, skip=tuple(KINDS)), cfg)]
+        for name in _distinct(cfg[kind].name for cfg in cfgs):
+            info = registry.get(kind, name)
+            lines += ["", f"{kind}={info.name} ({info.distribution} {info.version}): {_first_line(info.cls)}"]
+            lines += _setting_lines(setting_docs(info.cls.Config, kind), [c for c in cfgs if c[kind].name == name])
+    lines += ["", "run settings:", *_setting_lines(setting_docs(RunConfig, skip=tuple(KINDS)), cfgs)]
     return lines
 
 
-def _setting_lines(docs: list[Any], cfg: Any) -> list[str]:
+def _setting_lines(docs: list[Any], cfgs: list[Any]) -> list[str]:
     from omegaconf import OmegaConf
 
-    shown = [(f"{d.key}={_shown(OmegaConf.select(cfg, d.key))}", d) for d in docs]
+    shown = [(f"{d.key}={','.join(_distinct(_shown(OmegaConf.select(c, d.key)) for c in cfgs))}", d) for d in docs]
     width = min(40, max((len(text) for text, _ in shown), default=0))
     return [f"  {text:<{width}}  {d.help}{'  ' + d.allowed if d.allowed else ''}".rstrip() for text, d in shown]
+
+
+def _distinct(values: Iterable[str]) -> list[str]:
+    """The values in their first order, each once."""
+    return list(dict.fromkeys(values))
 
 
 def _shown(value: Any) -> str:

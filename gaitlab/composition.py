@@ -88,13 +88,14 @@ def check_overrides(overrides: list[str], registry: Registry, multirun: bool = F
                 _check_launcher(cfg, registry)
 
 
-def compose_job(overrides: list[str], registry: Registry) -> Any:
-    """The config of the first job the overrides describe, as the job sees it (keys checked)."""
+def compose_jobs(overrides: list[str], registry: Registry) -> list[Any]:
+    """The configs the overrides describe, as the jobs see them (keys checked): the first job's,
+    then one per other value of each swept key (a sweep's help shows every plugin it chooses)."""
     parsed = _parse(overrides)
     with _hydra_context():
         _check_plugin_names(parsed, registry)
         hydra_overrides = [_text(o) for o in parsed if o.is_hydra_override()]
-        return _without_hydra(_compose(_variants(parsed)[0] + hydra_overrides, registry))
+        return [_without_hydra(_compose(variant + hydra_overrides, registry)) for variant in _variants(parsed)]
 
 
 def _text(override: Override) -> str:

@@ -43,6 +43,20 @@ def test_help_shows_the_settings_of_the_plugins_the_overrides_choose(outside):
     assert "gait.steps=" not in result.stdout and re.search(r"^  budget=7 ", result.stdout, re.M)
 
 
+def test_help_of_a_sweep_shows_each_plugin_it_chooses_and_each_swept_value(outside):
+    result = run_gaitlab("-m", "gait=interp3,osc", "optimiser=random,cmaes", "seed=0,1", "gait.phase_offset=0.25",
+                         "--help", cwd=outside)
+    assert result.code == 0, result.stderr
+    blocks = re.findall(r"^(gait|optimiser)=(\w+) \(", result.stdout, re.M)
+    assert blocks == [("gait", "interp3"), ("gait", "osc"), ("optimiser", "random"), ("optimiser", "cmaes")]
+    interp3, osc = result.stdout.split("\ngait=interp3 ")[1].split("\ngait=osc ")
+    assert re.search(r"^  gait\.steps=3 ", interp3, re.M) and "gait.steps=" not in osc
+    assert re.search(r"^  gait\.amplitude_high_deg=90\.0 ", osc, re.M)
+    assert re.search(r"^  gait\.phase_offset=0\.25 ", osc, re.M)   # set for every job: in each block
+    assert re.search(r"^  optimiser\.sigma0=", result.stdout, re.M)  # cmaes's own settings
+    assert re.search(r"^  seed=0,1 ", result.stdout, re.M)
+
+
 def test_help_shows_a_setting_that_allows_non_finite_numbers(installed_examples, outside):
     result = run_gaitlab("fitness=straight", "--help", cwd=outside, extra_path=[installed_examples["gaitlab-wave"]])
     assert result.code == 0, result.stderr
