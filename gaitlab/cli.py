@@ -503,8 +503,9 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
     if not checked:   # Hydra prints (--cfg, --hydra-help, --info): `| head` must not end in its traceback
         sys.stdout = _PipeSafe(sys.stdout)
     try:
-        task()
-    except composition.Refused as refused:  # by the run-folder check, inside Hydra
+        with composition.config_writes_refused():
+            task()
+    except composition.Refused as refused:  # by the run-folder check, or a config Hydra could not write
         raise refused.error from None
     return 0
 

@@ -13,14 +13,16 @@ callback (:class:`RunFolderGuard`), on the very config Hydra then runs.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
+import errno
 import itertools
 import os
 import re
 import shutil
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,7 +38,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
 from gaitlab.contracts import Plugin, Protocol
-from gaitlab.errors import ConfigError, GaitlabError, UnknownPluginError, closest, did_you_mean
+from gaitlab.errors import ConfigError, GaitlabError, RecordError, UnknownPluginError, closest, did_you_mean
 from gaitlab.registry import KINDS, PluginInfo, Registry
 from gaitlab.runfolder import holder, record_name as saved_record_name
 from gaitlab.settings import RunConfig, check_config, check_run_config
@@ -645,6 +647,7 @@ class RunFolderGuard(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         _carry(check_sweep_folders, config)
+        _check_sweep_config_writable(config)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         """Say where the sweep is and the command that reports on it."""
@@ -660,6 +663,64 @@ def _carry(check: Any, config: DictConfig) -> None:
         check(config)
     except GaitlabError as exc:
         raise Refused(exc) from None
+
+
+#: the sweep's own config, which Hydra's sweeper writes into the sweep's folder before any job
+SWEEP_CONFIG = "multirun.yaml"
+
+
+def _check_sweep_config_writable(config: DictConfig) -> None:
+    """Write the sweep's ``multirun.yaml`` as the sweeper is about to, so a full disk is one line
+    here rather than a traceback from inside the sweeper; a failed write leaves no file behind
+    (a sweep folder holding one is refused as taken)."""
+    path = Path(str(config.hydra.sweep.dir)) / SWEEP_CONFIG
+    made = not path.parent.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(config, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            path.unlink()
+            if made:
+                path.parent.rmdir()
+        raise Refused(_unwritten_config("sweep's", path.parent, exc)) from None
+
+
+def _unwritten_config(whose: str, folder: Path, exc: OSError) -> RecordError:
+    why = "its disk is full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+    return RecordError(f"cannot write the {whose} config in {folder} ({why}); free some space (or fix the "
+                       f"folder), then run the same command again: nothing was recorded")
+
+
+@contextlib.contextmanager
+def config_writes_refused() -> Iterator[None]:
+    """While Hydra runs: a run's ``.hydra/`` config that cannot be written (a full disk) is one
+    line, exit 2, not Hydra's traceback, and takes the files already written along, so the same
+    command can use the folder once there is room.
+
+    Hydra writes those files in ``hydra.core.utils._save_config`` before any callback or job code
+    runs, so that function is wrapped for the while (hydra-core is pinned below 1.4, where it is
+    still there; without it the wrap is skipped)."""
+    from hydra.core import utils
+
+    save = getattr(utils, "_save_config", None)
+    if save is None:
+        yield
+        return
+
+    def saved(cfg: Any, filename: str, output_dir: Path) -> None:
+        try:
+            save(cfg, filename, output_dir)
+        except OSError as exc:
+            # the folder check refused any folder that held a .hydra/: this one is this job's own
+            shutil.rmtree(output_dir, ignore_errors=True)
+            raise Refused(_unwritten_config("run's", Path(output_dir).parent, exc)) from None
+
+    utils._save_config = saved
+    try:
+        yield
+    finally:
+        utils._save_config = save
 
 
 # ----------------------------------------------------------------------------- launchers

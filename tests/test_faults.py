@@ -243,6 +243,40 @@ def test_a_full_disk_keeps_every_trial_before_it_and_resume_goes_on_once_there_i
         subprocess.run(["umount", str(disk)], capture_output=True)
 
 
+@pytest.fixture
+def full_disk(tmp_path) -> Path:
+    """A small tmpfs at ``tmp_path/disk``, filled up by ``tmp_path/disk/filler``."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({mounted.stderr.decode().strip()})")
+    try:
+        with open(disk / "filler", "wb", buffering=0) as filler, pytest.raises(OSError):
+            while True:
+                filler.write(b"\0" * 4096)
+        yield disk
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+@pytest.mark.parametrize("multirun", [False, True])
+def test_a_new_run_onto_a_full_disk_is_one_line_and_runs_once_there_is_room(full_disk, multirun):
+    where = ["-m", "seed=0,1", "hydra.sweep.dir=disk/sweep"] if multirun else ["hydra.run.dir=disk/run"]
+    command = [*where, *FAST, "budget=2", "live=false"]
+    line = one_error_line(run_gaitlab(*command, cwd=full_disk.parent).stderr)
+    whose = "sweep's" if multirun else "run's"
+    assert f"cannot write the {whose} config in " in line and "its disk is full" in line
+    assert "run the same command again" in line
+    assert not list(full_disk.glob("*/.hydra")) and not list(full_disk.glob("*/multirun.yaml"))
+    (full_disk / "filler").unlink()
+    subprocess.run(["mount", "-o", "remount,size=8m", str(full_disk)], check=True)
+    again = run_gaitlab(*command, cwd=full_disk.parent)
+    assert again.code == 0, again.stderr   # the folder was left usable for the same command
+    records = sorted(full_disk.glob("sweep/*/trials.mcap") if multirun else [full_disk / "run" / "trials.mcap"])
+    assert len(records) == (2 if multirun else 1) and all(len(read_record(r).trials) == 2 for r in records)
+
+
 @pytest.mark.parametrize("sig, code, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGHUP, 129, "SIGHUP")])
 def test_sigterm_and_sighup_stop_as_ctrl_c_does(outside, sig, code, name):
     proc = start_gaitlab(*FAST, "budget=1000", "hydra.run.dir=run", cwd=outside)
