@@ -507,7 +507,52 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
             task()
     except composition.Refused as refused:  # by the run-folder check, or a config Hydra could not write
         raise refused.error from None
+    _SweepJobs.check()
     return 0
+
+
+class _SweepJobs:
+    """The jobs of a sweep that the basic launcher runs one after another in this process, and the
+    ones that failed: a failed job says its line and the sweep goes on with the next (the others
+    need nothing from it); once every job has run, the failures are listed and the exit code is 2."""
+
+    started = 0
+    failed: list[str] = []
+
+    @classmethod
+    def failure(cls, label: str, folder: Path, why: str) -> None:
+        cls.failed.append(f"[{label}] in {folder}: {why}")
+
+    @classmethod
+    def check(cls) -> None:
+        from gaitlab.errors import SweepError
+
+        failed, started = cls.failed, cls.started
+        cls.failed, cls.started = [], 0
+        if failed:
+            raise SweepError(f"{len(failed)} of {started} jobs of the sweep failed: {'; '.join(failed)}; the other "
+                             f"jobs' records are kept: mend a failed job and run it alone into its folder "
+                             f"(hydra.run.dir=FOLDER), or `gaitlab resume FOLDER` where it recorded trials")
+
+
+def _goes_on_after_a_failure(hydra_cfg: Any) -> bool:
+    """Whether a failed job lets the sweep go on: its jobs run in this process (the basic
+    launcher), so the sweep can list the failures at its end. A parallel launcher's jobs end
+    their own processes as a run does."""
+    from hydra.types import RunMode
+
+    from gaitlab.composition import SEQUENTIAL_LAUNCHER
+
+    return bool(hydra_cfg.mode == RunMode.MULTIRUN and hydra_cfg.launcher.get("_target_") == SEQUENTIAL_LAUNCHER)
+
+
+def _job_failed(label: str, folder: Path, exc: GaitlabError) -> None:
+    """Say a sweep job's failure in its line, keep it in the job's log, and let the sweep go on."""
+    if os.environ.get(TRACEBACK_ENV):
+        raise exc
+    print(f"gaitlab: error: [{label}] {exc}; the sweep goes on with its next job", file=sys.stderr)
+    logging.getLogger("gaitlab").info("the job failed: %s", exc)
+    _SweepJobs.failure(label, folder, str(exc))
 
 
 def _task(cfg: Any, registry: Registry) -> None:
@@ -522,6 +567,8 @@ def _task(cfg: Any, registry: Registry) -> None:
     out_dir = Path(hydra_cfg.runtime.output_dir)
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     label = _job_label(hydra_cfg) if multirun else ""
+    goes_on = _goes_on_after_a_failure(hydra_cfg)
+    _SweepJobs.started += goes_on
     op = _Operators(label, str(out_dir))
     try:
         with op.interrupts(), locked(out_dir, command_line()), \
@@ -532,10 +579,14 @@ def _task(cfg: Any, registry: Registry) -> None:
                                           samples=op.samples, told=op.told,
                                           progress=console.print_progress if cfg.live else console.log_progress))
     except GaitlabError as exc:
+        if goes_on:
+            return _job_failed(label, out_dir, exc)
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     code = _finished(summary)
+    if code == 2 and goes_on and summary.stop is not None:   # a rule's stop: said, recorded, resumable
+        return _SweepJobs.failure(label, out_dir, f"stopped ({summary.stop.why})")
     if code:
-        sys.exit(code)
+        sys.exit(code)   # a signal stops the whole sweep
 
 
 def _repertoire(argv: list[str]) -> int:

@@ -90,6 +90,10 @@ class RecordError(GaitlabError):
     """A trial record cannot be written or read."""
 
 
+class SweepError(GaitlabError):
+    """Jobs of a sweep failed (each said why when it did); the sweep's other jobs ran."""
+
+
 def did_you_mean(name: str, candidates: Iterable[str], cutoff: float = 0.5) -> str:
     """Return ' (did you mean X?)' for the closest candidate, or '' when none is ``cutoff`` close."""
     close = closest(name, candidates, cutoff)

@@ -61,3 +61,30 @@ def test_the_lines_of_a_preset_sweep_name_what_the_preset_sweeps(outside):
     assert result.code == 0, result.stderr
     labels = [line.split("] ")[0] for line in result.stdout.splitlines() if "trial 1/1" in line]
     assert labels == ["[#0 optimiser=hillclimb", "[#1 optimiser=genetic"]
+
+
+def test_a_job_that_fails_at_connect_is_listed_and_the_sweep_goes_on(outside):
+    """Job 0's serial robot has no port (a ConfigError at connect): it says so in its line, and
+    job 1 still runs; the sweep ends listing the failure, exit code 2."""
+    result = run_gaitlab("-m", "robot=serial,pymunk", "operator=off", "budget=1", *SHORT, "optimiser=random",
+                         "hydra.sweep.dir=sweep", cwd=outside)
+    assert result.code == 2 and "Traceback" not in result.stderr, result.stderr
+    errors = [line for line in result.stderr.splitlines() if line.startswith("gaitlab: error: ")]
+    assert len(errors) == 2 and "[#0 robot=serial] robot.port is empty" in errors[0]
+    assert "the sweep goes on with its next job" in errors[0]
+    assert errors[1].startswith("gaitlab: error: 1 of 2 jobs of the sweep failed: [#0 robot=serial] in ")
+    assert "robot.port is empty" in errors[1] and "hydra.run.dir=FOLDER" in errors[1]
+    assert len(read_trials(outside / "sweep" / "1" / "trials.mcap")) == 1   # the next job ran
+    failed = outside / "sweep" / "0"
+    assert "the job failed: robot.port is empty" in (failed / "gaitlab.log").read_text()
+    assert not (failed / ".hydra").exists()   # so the mended job can run alone into its folder
+
+
+def test_a_job_stopped_by_its_outcome_rule_is_listed_and_the_sweep_goes_on(installed_examples, outside):
+    result = run_gaitlab("-m", "fitness.after=0,1000", "fitness=nanfit", "budget=2", *SHORT, "optimiser=random",
+                         "hydra.sweep.dir=sweep", cwd=outside, extra_path=[installed_examples["gaitlab-faulty"]])
+    assert result.code == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "1 of 2 jobs of the sweep failed: [#0 fitness.after=0] in " in result.stderr
+    assert "outcomes.fault.then=stop" in result.stderr.splitlines()[-1]
+    assert len(read_trials(outside / "sweep" / "1" / "trials.mcap")) == 2
+    assert read_trials(outside / "sweep" / "0" / "trials.mcap") == []   # kept for `gaitlab resume`
