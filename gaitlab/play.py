@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -30,7 +31,7 @@ from gaitlab import console
 from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError
 from gaitlab.events import Outcome
-from gaitlab.operator import operator_for
+from gaitlab.operator import SIGNAL_EXIT, Operator, interrupts, operator_for
 from gaitlab.recording import Record
 from gaitlab.registry import Registry
 from gaitlab.resume import load_run
@@ -54,18 +55,36 @@ def main(argv: list[str]) -> int:
         check_new_file(Path(args.export), args.force, "--export")
     if args.repeat:
         check_new_folder(out_dir, "--out")
-    run = Run(plan, out_dir, progress=console.print_progress if plan.live else None,
-              operator=operator_for(plan.settings, plan.choices["robot"].info.cls) if args.repeat else None)
+    operator = operator_for(plan.settings, plan.choices["robot"].info.cls) if args.repeat else Operator()
+    run = Run(plan, out_dir, progress=console.print_progress if plan.live else None, operator=operator)
     if args.export:
         export_table(run, policy, Path(args.export))
         console.say(export_line(run, policy, source, args.export))
     if not args.repeat:
         return 0
-    with locked(out_dir, command_line()):   # refused before it wrote anything: it leaves no folder
-        played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
+    # Ctrl-C (SIGTERM, SIGHUP) as in a run: once, the repetition in flight finishes and is recorded;
+    # twice, it is abandoned and the robot told to rest now
+    with locked(out_dir, command_line()), interrupts(operator):   # refused before it wrote anything: no folder
+        try:
+            played = run.play(policy, args.repeat, {"source": str(path), "policy_of": source})
+        except KeyboardInterrupt:
+            return _abandoned(run, operator)
     console.say(summary_line(played, source, plan))
     console.say(f"record: {run.record_path}")
+    if operator.stop is not None and operator.stop.exit_code:
+        console.say(f"gaitlab: stopped by {operator.stop.why} after {len(played)} of {args.repeat} repetitions; "
+                    f"they are in {run.record_path}", sys.stderr)
+        return operator.stop.exit_code
     return 0 if measured_any(played) else 2
+
+
+def _abandoned(run: Run, operator: Operator) -> int:
+    """A second signal stopped the play at once: say where the repetitions are (a play has no
+    resume), with the first signal's exit code."""
+    why = operator.stop.why if operator.stop else "Ctrl-C"
+    console.say(f"gaitlab: stopped by {why}; the repetition in flight was abandoned and the robot told to rest; "
+                f"every repetition played is in {run.record_path}", sys.stderr)
+    return operator.stop.exit_code if operator.stop and operator.stop.exit_code else SIGNAL_EXIT[signal.SIGINT]
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -15,9 +15,11 @@ import time
 import pytest
 from mcap.reader import make_reader
 
+from gaitlab.events import Outcome
 from gaitlab.plugins.robots.serial.protocol import Cmd
 from gaitlab.plugins.robots.serial.robot import SerialConfig
 from gaitlab.recording import read_record
+from helpers import run_gaitlab
 
 # Trials of 2 s (50 steps x 40 ms), so a Ctrl-C sent when one starts lands inside it even on a
 # loaded machine; no review window, so the operator only answers [ready].
@@ -181,3 +183,42 @@ def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial
     assert all(REST_POSE.get(servo, degrees) == degrees for servo, degrees in after), after
     last = dict(servo_writes(board, second, resumed_at))
     assert {servo: last.get(servo) for servo in REST_POSE} == REST_POSE
+
+
+# A run learnt on the simulator, whose trials take 2 s on the board as SLOW's do.
+LEARNT = ["budget=2", "optimiser=random", "protocol.steps=50", "protocol.cycles=1", "protocol.rest_s=0",
+          "protocol.step_period_s=0.04"]
+
+
+@pytest.mark.parametrize("signals", [1, 2])
+def test_ctrl_c_in_a_play_on_the_robot_stops_as_in_a_run_and_says_where_the_repetitions_are(board, tmp_path,
+                                                                                             scripted, signals):
+    learnt = run_gaitlab(*LEARNT, "hydra.run.dir=learnt", cwd=tmp_path)
+    assert learnt.code == 0, learnt.stderr
+    op = scripted(["play", "learnt", "--repeat", "3", "robot=serial", f"robot.port={board.link}", "console.review_s=0",
+                   "robot.backoff_s=0.1", "--out", "played"], tmp_path, use_pty=True)
+    assert "repeat 1/3" in op.expect("[ready]")
+    mark = len(board.wire_log()) - 1
+    op.send("")
+    started = trial_started(board, mark)
+    op.interrupt()
+    assert op.expect_error("gaitlab: stopping") == FIRST
+    if signals == 2:
+        op.interrupt()                               # while repetition 1 is still in flight
+    assert op.finish(timeout=30) == 130
+    errors, output = op.drain_errors(), op.drain_output()
+    assert not [line for line in errors if "Traceback" in line or "resume" in line]  # a play has no resume
+    record = read_record(tmp_path / "played" / "trials.mcap")
+    assert record.complete
+    if signals == 1:   # the repetition in flight played to its end and is recorded; the next was never offered
+        board.wait_wire(lambda w: w.way == "<" and w.command == Cmd.play_done, after=started.n)
+        assert [(p.event.number, p.event.outcome) for p in record.plays] == [(1, Outcome.OK)]
+        assert not [line for line in output if "repeat 2/3" in line]
+        assert any("the recommendation played 1 times on robot serial" in line for line in output), output
+        assert errors[-1] == (f"gaitlab: stopped by Ctrl-C after 1 of 3 repetitions; they are in "
+                              "played/trials.mcap")
+    else:              # abandoned, recorded as such, and the board told to stop and rest
+        assert [(p.event.number, p.event.outcome) for p in record.plays] == [(1, Outcome.ABORTED)]
+        assert any(w.way == ">" and w.command == Cmd.stop for w in board.wire_log()[started.n:])
+        assert errors[-1] == ("gaitlab: stopped by Ctrl-C; the repetition in flight was abandoned and the robot "
+                              "told to rest; every repetition played is in played/trials.mcap")
