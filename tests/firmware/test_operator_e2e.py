@@ -8,7 +8,9 @@ from __future__ import annotations
 import re
 import time
 
+from gaitlab.plugins.robots.serial.protocol import Cmd
 from gaitlab.recording import read_record
+from helpers import run_gaitlab
 
 QUICK = ["optimiser=random", "limits=clip", "protocol.steps=40", "protocol.cycles=1", "protocol.rest_s=0",
          "protocol.step_period_s=0.005", "console.review_s=2", "robot.backoff_s=0.1"]
@@ -81,3 +83,42 @@ def test_after_a_link_fault_while_moving_the_operator_resets_the_robot_before_th
     record = read_record(run / "trials.mcap")
     assert [(a.event.number, a.event.outcome.value) for a in record.attempts] == [(1, "link_fault")]
     assert record.trials[0].event.attempt == 2 and record.trials[0].event.outcome.value == "ok"
+
+
+def test_a_trial_marked_invalid_replays_invalid_though_the_board_skipped_steps_in_it(board, tmp_path, scripted):
+    """The replay robot knows a logged attempt by its commands: a board that stalled skipped steps
+    (its rows after the stall are later steps), and the replay still finds the attempt, so the
+    operator's verdict on it is given again and the replay tells what the run told."""
+    run = tmp_path / "run"
+    op = scripted(["robot=serial", f"robot.port={board.link}", "budget=2", "optimiser=random", "limits=clip",
+                   "protocol.steps=50", "protocol.cycles=1", "protocol.rest_s=0", "protocol.step_period_s=0.02",
+                   "console.review_s=10", "robot.max_skipped_steps=40", "exploits.enabled=false",
+                   "outcomes.invalid.retries=0", "outcomes.invalid.penalty=-500", f"hydra.run.dir={run}"],
+                  tmp_path, use_pty=True)
+    op.expect("[ready] trial 1/2")
+    mark = len(board.wire_log()) - 1
+    op.send("")
+    board.wait_wire(lambda w: w.way == ">" and w.command == Cmd.play, after=mark)
+    time.sleep(0.2)
+    board.hang(200)                               # the board's loop stalls mid-trial: it skips the steps it missed
+    op.expect("[review] trial 1 attempt 1")
+    op.send("i slipped")
+    op.expect("[ready] trial 2/2")
+    op.send("")
+    op.expect("[review] trial 2 attempt 1")
+    op.send("")
+    assert op.finish() == 0, op.drain_errors()
+    logged = read_record(run / "trials.mcap")
+    assert logged.trials[0].event.info["skipped_steps"] >= 5, logged.trials[0].event.info
+
+    replayed = run_gaitlab("robot=replay", f"robot.log={run / 'trials.mcap'}", "hydra.run.dir=replayed", cwd=tmp_path)
+    assert replayed.code == 0, replayed.stderr
+    again = read_record(tmp_path / "replayed" / "trials.mcap")
+    decisions = [(t.event.outcome.value, t.event.action.value, t.event.told) for t in logged.trials]
+    assert decisions[0] == ("invalid", "penalise", -500.0)
+    assert [(t.event.outcome.value, t.event.action.value, t.event.told) for t in again.trials] == decisions
+    assert [t.event.info["replay"]["answer"] for t in again.trials] == ["logged", "logged"]
+    assert "replay: answers 2 logged, 0 repeat, 0 nearest" in replayed.stdout
+    # the replayed attempt played the steps the board played, at the board's times
+    assert again.trials[0].telemetry.command_deg.tolist() == logged.trials[0].telemetry.command_deg.tolist()
+    assert again.trials[0].telemetry.command_t.tolist() == logged.trials[0].telemetry.command_t.tolist()

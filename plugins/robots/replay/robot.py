@@ -49,7 +49,8 @@ class ReplayRobot(Robot[ReplayConfig]):
         super().__init__(config, seed)
         self.logged: list[RecordedEvent] = []          # every attempt the logged robot played, in order
         self.measured: list[int] = []                  # positions in logged of those with telemetry
-        self.commands = np.zeros((0, 0, 0))            # their commands, stacked
+        self.steps: list[np.ndarray] = []              # per measured attempt, the table step of each command row
+        self.commands = np.zeros((0, 0, 0))            # their commands, stacked, each row at its step
         self.by_index: dict[int, list[int]] = {}       # robot index -> positions in logged, in order
         self.calls: Counter[int] = Counter()           # calls so far per robot index
         self.answers: Counter[str] = Counter()
@@ -88,10 +89,12 @@ class ReplayRobot(Robot[ReplayConfig]):
         if record.problem:
             print(f"gaitlab: robot.log={self.config.log} is damaged or cut off ({record.problem}); replaying its "
                   f"{len(self.measured)} readable measured attempts", file=sys.stderr)
-        self.commands = _stack_commands([self.logged[i] for i in self.measured], self.config.log)
+        self.protocol = json.loads(record.metadata.get("gaitlab", {}).get("protocol", "{}"))
+        measured = [self.logged[i] for i in self.measured]
+        self.steps = [_played_steps(e.telemetry, self.protocol) for e in measured]
+        self.commands = _stack_commands(measured, self.steps, self.config.log)
         for position, recorded in enumerate(self.logged):
             self.by_index.setdefault(recorded.event.robot_index, []).append(position)
-        self.protocol = json.loads(record.metadata.get("gaitlab", {}).get("protocol", "{}"))
         self.facts = record.metadata.get("robot", {})
         super().connect()
 
@@ -104,9 +107,9 @@ class ReplayRobot(Robot[ReplayConfig]):
         logged = self._logged_attempt(trial_index)
         if logged is not None and logged not in self.measured:
             self._replay_failure(self.logged[logged].event)
-        source, answer, distance = self._answer(commanded, logged)
+        position, answer, distance = self._answer(commanded, logged)
         self.answers[answer] += 1
-        return self._telemetry(source, commanded, protocol, answer, distance)
+        return self._telemetry(position, commanded, protocol, answer, distance)
 
     # ------------------------------------------------------------------ what the log says
 
@@ -135,10 +138,12 @@ class ReplayRobot(Robot[ReplayConfig]):
             raise ConfigError(f"robot.log was recorded with protocol {recorded}, this run asks {asked}; "
                              f"replay it with {fix}")
 
-    def _answer(self, commanded: np.ndarray, logged: int | None) -> tuple[RecordedEvent, str, float]:
-        """(logged attempt to answer with, how it was chosen, RMS distance in degrees)."""
+    def _answer(self, commanded: np.ndarray, logged: int | None) -> tuple[int, str, float]:
+        """(the measured attempt to answer with, by its position in ``measured``; how it was chosen;
+        RMS distance in degrees)."""
         # The log holds angles rounded to 1e-3 degrees; round the same way before comparing.
-        # An attempt cut short (a topple ends the trial) is compared over the commands it played.
+        # An attempt cut short (a topple ends the trial), or one whose board skipped steps, is
+        # compared over the steps it played.
         diff = _rows(self.commands, len(commanded)) - np.round(commanded, 3)[None]
         worst = np.nanmax(np.abs(diff), axis=(1, 2))
         rms = np.sqrt(np.nanmean(diff ** 2, axis=(1, 2)))
@@ -146,20 +151,23 @@ class ReplayRobot(Robot[ReplayConfig]):
         if logged is not None:
             position = self.measured.index(logged)
             if position in matches:
-                return self.logged[logged], LOGGED, float(rms[position])
+                return position, LOGGED, float(rms[position])
         if len(matches):
             rng = np.random.default_rng(np.random.SeedSequence([self.seed, int(self.calls.total())]))
             position = int(rng.choice(matches))
-            return self.logged[self.measured[position]], REPEAT, float(rms[position])
+            return position, REPEAT, float(rms[position])
         position = int(np.argmin(rms))
-        return self.logged[self.measured[position]], NEAREST, float(rms[position])
+        return position, NEAREST, float(rms[position])
 
-    def _telemetry(self, source: RecordedEvent, commanded: np.ndarray, protocol: Protocol,
+    def _telemetry(self, position: int, commanded: np.ndarray, protocol: Protocol,
                    answer: str, distance: float) -> Telemetry:
+        source = self.logged[self.measured[position]]
         logged, event = source.telemetry, source.event
-        commanded = commanded[:len(logged.command_deg)]   # what the logged attempt played before it ended
+        played = self.steps[position]
+        played = played[played < len(commanded)]
+        commanded = commanded[played]   # the steps the logged attempt played: none it skipped, none after it ended
         command_t = logged.command_t if len(logged.command_t) == len(commanded) else \
-            np.arange(len(commanded)) * protocol.step_period_s
+            played * protocol.step_period_s
         info = {"robot": "replay", "replay": {"answer": answer, "source": f"{event.kind.value} {event.number}",
                                               "source_attempt": event.attempt, "source_robot_index": event.robot_index,
                                               "distance_deg": distance, "logged_fitness": event.fitness},
@@ -201,15 +209,41 @@ class ReplayRobot(Robot[ReplayConfig]):
         return facts
 
 
-def _stack_commands(measured: list[RecordedEvent], log: str) -> np.ndarray:
-    """Every measured logged attempt's commands as one (attempts, rows, joints) array. An attempt
-    that ended early (a topple) played fewer rows: the rows it never played are NaN."""
+def _played_steps(telemetry: Telemetry, protocol: dict[str, Any]) -> np.ndarray:
+    """The step of the played table (cycles included) each logged command row is, from its time.
+
+    A board whose loop stalled skips the steps it missed rather than play them late (and the
+    serial robot's stream mode does the same on the host), so the rows after a skip are later
+    steps: a row is step floor(t / step period) (a step is applied at its time or within the step
+    after it). Rows whose times cannot say (no step period in the log, times that do not advance a
+    step a row, or a step past the trial) are taken to be consecutive steps from the first.
+    """
+    rows = len(telemetry.command_deg)
+    consecutive = np.arange(rows)
+    period = float(protocol.get("step_period_s") or 0.0)
+    total = int(protocol.get("steps") or 0) * int(protocol.get("cycles") or 0)
+    times = np.asarray(telemetry.command_t, dtype=float)
+    if not rows or not period or len(times) != rows:
+        return consecutive
+    steps = np.floor(times / period + 1e-6).astype(int)   # 1e-6: 0.075 / 0.025 is 2.9999999999999996
+    if steps[0] < 0 or np.any(np.diff(steps) < 1) or (total and steps[-1] >= total):
+        return consecutive
+    return steps
+
+
+def _stack_commands(measured: list[RecordedEvent], steps: list[np.ndarray], log: str) -> np.ndarray:
+    """Every measured logged attempt's commands as one (attempts, rows, joints) array, each row at
+    the step it played (``steps``). The steps an attempt never played (skipped by a stalled board,
+    or after it ended early, a topple) are NaN."""
     widths = {t.telemetry.command_deg.shape[1] for t in measured}
     if len(widths) != 1 or 0 in widths:
         raise RobotError(f"robot.log={log} holds attempts commanding {sorted(widths)} joints; replay needs the "
                          f"same joints throughout the log")
-    rows = max(len(t.telemetry.command_deg) for t in measured)
-    return np.stack([_rows(np.asarray(t.telemetry.command_deg, dtype=float)[None], rows)[0] for t in measured])
+    rows = max(int(at[-1]) + 1 for at in steps)
+    stacked = np.full((len(measured), rows, widths.pop()), np.nan)
+    for k, (recorded, at) in enumerate(zip(measured, steps)):
+        stacked[k, at] = np.asarray(recorded.telemetry.command_deg, dtype=float)
+    return stacked
 
 
 def _rows(commands: np.ndarray, rows: int) -> np.ndarray:
