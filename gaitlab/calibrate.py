@@ -21,20 +21,30 @@ from gaitlab.errors import RobotError
 if TYPE_CHECKING:
     from gaitlab.contracts import Robot
 
+#: the exit code of a calibration stopped by Ctrl-C: 128 + SIGINT, as shells report it
+INTERRUPTED = 130
+
 
 def main(argv: list[str], stdin: TextIO | None = None, stdout: TextIO | None = None) -> int:
     """The ``gaitlab calibrate`` command."""
     args = _parser().parse_intermixed_args(argv)
     console = _Console(stdin or sys.stdin, stdout or sys.stdout)
     robot = build_robot(args.overrides)
-    with robot:
-        low, high = robot.calibrate_joint(args.joint, console.ask, console.say)
-        console.say(f"[calibrate] {args.joint}: limits [{low:g}, {high:g}] deg")
-        if not args.yes and console.ask(f"[ask] save [{low:g}, {high:g}] for {args.joint}? y/n").strip().lower() != "y":
-            console.say(f"[calibrate] not saved; {args.joint} keeps its limits")
-            return 0
-        where = robot.save_calibration(args.joint, low, high)
-    console.say(f"[calibrate] saved {args.joint} [{low:g}, {high:g}] deg in {where}; later runs of this robot use them")
+    saved = ""
+    try:
+        with robot:   # closed however it ends: the board is told to stop and rest
+            low, high = robot.calibrate_joint(args.joint, console.ask, console.say)
+            console.say(f"[calibrate] {args.joint}: limits [{low:g}, {high:g}] deg")
+            if not args.yes and console.ask(f"[ask] save [{low:g}, {high:g}] for {args.joint}? y/n").strip().lower() != "y":
+                console.say(f"[calibrate] not saved; {args.joint} keeps its limits")
+                return 0
+            saved = robot.save_calibration(args.joint, low, high)
+    except KeyboardInterrupt:
+        # a calibration has no run to resume: say what was kept, and that the robot went to rest
+        kept = f"the limits were saved in {saved}" if saved else "nothing was saved"
+        print(f"gaitlab calibrate: stopped by Ctrl-C; {kept} and the robot was told to rest", file=sys.stderr)
+        return INTERRUPTED
+    console.say(f"[calibrate] saved {args.joint} [{low:g}, {high:g}] deg in {saved}; later runs of this robot use them")
     return 0
 
 

@@ -64,12 +64,17 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def _interrupted() -> int:
-    """Stopped at once by a second signal: say so, exit 128 + the first signal's number."""
+    """Stopped at once: by a second signal in a run (say which run, and how it goes on), or by
+    Ctrl-C before a run took the signals over or in a command that has no run (nothing to resume
+    then); exit 128 + the first signal's number."""
     stop = _Operators.last_stop
-    why = stop.why if stop else "Ctrl-C"
-    print(f"gaitlab: stopped by {why}; every finished trial is in the run's record, and "
-          f"`gaitlab resume RUN` runs the one in flight again", file=sys.stderr)
-    return stop.exit_code if stop and stop.exit_code else INTERRUPTED
+    if stop is None:
+        print("gaitlab: stopped by Ctrl-C", file=sys.stderr)
+        return INTERRUPTED
+    folder = _Operators.last_folder or "RUN"
+    print(f"gaitlab: stopped by {stop.why}; every finished trial is in the run's record, and "
+          f"`gaitlab resume {folder}` runs the one in flight again", file=sys.stderr)
+    return stop.exit_code or INTERRUPTED
 
 
 def _dispatch(argv: list[str]) -> int:
@@ -255,6 +260,7 @@ class _Operators:
     on the Foxglove stream (:mod:`gaitlab.web`)."""
 
     last_stop: Stop | None = None  # the stop the last signal asked for, for the exit code of an abrupt one
+    last_folder = ""               # the folder of the run that signal stopped, for the resume it offers
 
     def __init__(self, label: str = "", folder: str = "") -> None:
         from gaitlab.operator import Operator
@@ -341,6 +347,7 @@ class _Forward:
     def request_stop(self, why: str, exit_code: int = 0) -> None:
         self._operators.operator.request_stop(why, exit_code)
         _Operators.last_stop = self._operators.operator.stop
+        _Operators.last_folder = self._operators.folder
 
 
 def _say_stopped(summary: RunSummary, stop: Stop) -> None:

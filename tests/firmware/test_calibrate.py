@@ -137,3 +137,15 @@ def test_a_robot_that_cannot_be_calibrated_says_so(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip() == ("gaitlab: error: robot 'pymunk' cannot be calibrated; gaitlab calibrate works with "
                                    "robots that move real servos (robot=serial)")
+
+
+def test_ctrl_c_in_a_calibration_says_nothing_was_saved_and_rests_the_robot(board, tmp_path, scripted):
+    op = scripted(["calibrate", "robot=serial", f"robot.port={board.link}", *CALIBRATE], tmp_path, use_pty=True)
+    assert "at 150 deg" in op.expect("[ask]")
+    mark = len(board.wire_log()) - 1
+    op.interrupt()                                # Ctrl-C while the operator looks at the leg
+    assert op.finish(timeout=30) == 130
+    errors = op.drain_errors()
+    assert errors == ["gaitlab calibrate: stopped by Ctrl-C; nothing was saved and the robot was told to rest"]
+    board.wait_wire(lambda w: w.way == ">" and w.command == Cmd.stop, after=mark, timeout=5)
+    assert not os.path.exists(limits_file())

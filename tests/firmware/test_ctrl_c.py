@@ -141,7 +141,8 @@ def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial
     assert op.finish(timeout=30) == 130
     stopped = time.monotonic()
     errors = op.drain_errors()
-    assert errors[-1] == "gaitlab: stopped by Ctrl-C; every finished trial is in the run's record, and `gaitlab resume RUN` runs the one in flight again"
+    assert errors[-1] == (f"gaitlab: stopped by Ctrl-C; every finished trial is in the run's record, and "
+                          f"`gaitlab resume {run}` runs the one in flight again")
     assert not [line for line in errors if "Traceback" in line]
     assert stopped - second < 10                     # promptly: not after the 2 s trial, nor a hang
     wire = board.wire_log()
