@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol, TextIO
 
 from gaitlab.errors import RobotError
-from gaitlab.events import TrialEvent
+from gaitlab.events import Outcome, TrialEvent
 
 #: how often a waiting console looks at the robot's button and the stop flag (s)
 POLL_S = 0.05
@@ -208,7 +208,9 @@ class Console(Operator):
         elif word == "n":
             self._note = f"{self._note}; {rest.strip()}" if self._note else rest.strip()
             self.say(f"[note] {self._note}")
-        elif word != "i":
+        elif word == "i":   # read while waiting: no attempt is in its review window to mark
+            self.say(f"[?] {line!r}: no attempt is in review now; i [REASON] marks one in its review window")
+        else:
             self.say(f"[?] {line!r}: Enter, i [REASON], n TEXT, p, r or q")
         return False
 
@@ -225,13 +227,20 @@ class Console(Operator):
     # ------------------------------------------------------------------ after an attempt
 
     def review(self, event: TrialEvent) -> Verdict:
-        # After a stop request there is no review window: say so rather than offer one.
+        # After a stop request there is no review window: say so rather than offer one. Nor for an
+        # attempt that did not end ok (refused, lost on the link, flagged): its outcome rule decides
+        # it, and marking it invalid would change nothing, so it is not offered.
+        markable = event.outcome is Outcome.OK and not self.stop_requested
         offer = ("stopping, so it stands as recorded" if self.stop_requested
-                 else f"i [REASON] within {self.review_s:g} s marks it invalid")
+                 else f"i [REASON] within {self.review_s:g} s marks it invalid" if markable
+                 else f"it stands as recorded (only an {Outcome.OK.value} attempt can be marked invalid)")
         fitness = f"fitness {event.fitness:.1f}" if event.measured else "not measured"
         what = f"{event.label.removesuffix(f' attempt {event.attempt}')} attempt {event.attempt}"
         self.say(f"[review] {what}: {fitness}, {event.outcome.value}"
                  f"{' (' + event.reason + ')' if event.reason else ''}; {offer}")
+        if not markable:
+            note, self._note = self._note, ""
+            return Verdict(None, note)
         self.reviewing, self.review_ends = event.label, time.monotonic() + self.review_s
         self.changed()
         try:

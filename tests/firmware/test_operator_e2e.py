@@ -122,3 +122,22 @@ def test_a_trial_marked_invalid_replays_invalid_though_the_board_skipped_steps_i
     # the replayed attempt played the steps the board played, at the board's times
     assert again.trials[0].telemetry.command_deg.tolist() == logged.trials[0].telemetry.command_deg.tolist()
     assert again.trials[0].telemetry.command_t.tolist() == logged.trials[0].telemetry.command_t.tolist()
+
+
+def test_an_attempt_that_did_not_end_ok_is_not_offered_to_be_marked_invalid(sim, tmp_path, scripted):
+    """Only an ok attempt can be marked invalid (the outcome rule decides the others): the console
+    neither offers it for a refused one nor says it marked one it did not."""
+    run = tmp_path / "run"
+    op = scripted(["robot=serial", f"robot.port={sim.link}", "budget=1", *QUICK, "limits=refuse", "gait.low_deg=0",
+                   "gait.high_deg=30", f"hydra.run.dir={run}"], tmp_path, use_pty=True)
+    op.expect("[ready] trial 1/1")
+    op.send("")
+    review = op.expect("[review] trial 1 attempt 1")
+    assert "not measured, refused (" in review
+    assert review.endswith("; it stands as recorded (only an ok attempt can be marked invalid)")
+    op.send("i it fell")                          # typed anyway: said to mark nothing
+    assert op.finish() == 0, op.drain_errors()
+    output = op.drain_output()
+    assert not [line for line in output if line.startswith("[invalid]")]
+    trial = read_record(run / "trials.mcap").trials[0].event
+    assert (trial.outcome.value, trial.stage.value, trial.action.value) == ("refused", "limits", "penalise")
