@@ -39,7 +39,7 @@ from gaitlab.operator import Operator, Stop, Upcoming
 from gaitlab.outcomes import decide
 from gaitlab.recording import FORMAT, BestObserved, RecommendationMessage, Recorder, RetestSummary, read_record
 from gaitlab.registry import Registry
-from gaitlab.settings import RunConfig
+from gaitlab.settings import RunConfig, check_retest
 from gaitlab.summary import Retested, RunSummary, Status, best_told
 from gaitlab.trials import LiveSamples, Measured, TrialExecutor
 
@@ -217,12 +217,14 @@ class Run:
 
     def execute(self) -> RunSummary:
         """Run the budget of trials, recording each; the record is finished however it ends."""
+        check_retest(self.settings.retest)
         return self._go(lambda: Recorder(self.record_path, self.metadata()), retest_first=False)
 
     def resume(self, events: list[Any], cont: Continuation, reopen: Callable[[], Recorder]) -> RunSummary:
         """Continue a run from its recorded ``events`` (each with its telemetry) as ``cont`` says:
         the optimiser is told the recorded trials (each ask checked), then the loop goes on in the
         record ``reopen()`` makes."""
+        check_retest(self.settings.retest)
         self.catch_up([events[i] for i in cont.told])
         # the run's clock starts now: re-asking the recorded trials (a GP's fits, for bayes) is not
         # robot time, and within budget_minutes it could leave none for a new trial

@@ -302,6 +302,14 @@ class RunConfig:
     repertoire: RepertoireConfig = field(default_factory=RepertoireConfig)
 
 
+def check_retest(retest: RetestConfig) -> None:
+    """Periodic re-tests need policies to re-test: ``retest.every`` with ``retest.top=0`` would
+    be accepted and re-test nothing."""
+    if retest.every and not retest.top:
+        raise ConfigError(f"retest.every={retest.every} re-tests nothing while retest.top=0; set retest.top to the "
+                          f"number of policies to re-test (e.g. retest.top=3), or leave retest.every at 0")
+
+
 def check_run_config(config: RunConfig) -> None:
     """Check the run-level settings (plugin settings are checked by their plugins' schemas)."""
     check_refusals_not_retried(config.outcomes)

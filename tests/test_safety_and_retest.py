@@ -162,3 +162,22 @@ def test_periodic_retests_start_no_attempt_past_budget_minutes(tmp_path):
     record = read_record(tmp_path / "trials.mcap")
     assert record.retests and summary.elapsed_s < 2.4 + 1.0 + 0.5
     assert record.recommendation.stopped == "budget_minutes=0.04 reached"
+
+
+def test_periodic_retests_with_nothing_to_retest_are_refused_in_one_line(tmp_path, outside):
+    """retest.every with retest.top=0 would re-test nothing: the command refuses it, for a run and a resume."""
+    from helpers import run_gaitlab
+
+    refused = run_gaitlab("budget=2", "protocol.cycles=1", "protocol.steps=20", "retest.every=1", "hydra.run.dir=run",
+                          cwd=outside)
+    assert refused.code == 2 and "Traceback" not in refused.stderr
+    assert refused.stderr.strip() == ("gaitlab: error: retest.every=1 re-tests nothing while retest.top=0; set "
+                                      "retest.top to the number of policies to re-test (e.g. retest.top=3), or leave "
+                                      "retest.every at 0")
+    assert not (outside / "run" / "trials.mcap").exists()
+    ran = run_gaitlab("budget=2", "protocol.cycles=1", "protocol.steps=20", "hydra.run.dir=run", cwd=outside)
+    assert ran.code == 0, ran.stderr
+    before = (outside / "run" / "trials.mcap").read_bytes()
+    again = run_gaitlab("resume", "run", "budget=3", "retest.every=1", cwd=outside)
+    assert again.code == 2 and "retest.every=1 re-tests nothing while retest.top=0" in again.stderr
+    assert (outside / "run" / "trials.mcap").read_bytes() == before
