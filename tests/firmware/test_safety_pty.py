@@ -142,3 +142,25 @@ def test_the_board_reports_its_id(sim_binary, tmp_path):
     finally:
         sim.stop()
 
+
+
+def test_a_board_that_restarted_between_trials_gets_this_runs_limits_again_before_it_moves(board):
+    """A restart keeps the link (a brown-out, the loop watchdog) but drops the limits pushed at
+    connect back to the compiled ones: the next attempt notices, and sets them again first."""
+    from gaitlab.plugins.robots.serial.protocol import Cmd
+
+    low, high = list(SerialConfig().servo_min_deg), list(SerialConfig().servo_max_deg)
+    low[1], high[1] = 60, 170                      # left.2 narrower than the board's compiled [59, 180]
+    with robot_on(board, servo_min_deg=low, servo_max_deg=high) as robot:
+        assert robot.run_trial(walking_table(20), STEPS, 0).faults == []
+        board.hang(3500)                           # between trials: past 3 s the loop watchdog restarts the board
+        board.wait_wire(lambda w: w.way == "*" and w.text == "reset: loop watchdog", timeout=10)
+        mark = len(board.wire_log()) - 1
+        again = robot.run_trial(walking_table(20), STEPS, 1)
+        assert [f["recovery"] for f in again.faults] == ["configured again"], again.faults
+        assert "had restarted: it held [59, 180] for left.2 (servo 1), not the [60, 170]" in again.faults[0]["fault"]
+        wire = board.wire_log()[mark + 1:]
+        pushed = next(w for w in wire if w.way == ">" and w.text.startswith("29,1,"))
+        played = next(w for w in wire if w.way == ">" and w.command == Cmd.play)
+        assert pushed.text.rstrip(";") == "29,1,60,170" and pushed.n < played.n   # before the robot moved
+        assert robot.run_trial(walking_table(20), STEPS, 2).faults == []         # and once only

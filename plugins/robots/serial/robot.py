@@ -364,6 +364,10 @@ class SerialRobot(Robot[SerialConfig]):
             try:
                 if self.link is None:
                     self._recover(LinkFault(f"no link to {self.config.port}"))
+                restarted = self._board_restarted()
+                if restarted:
+                    faults.append({"attempt": attempt, "fault": restarted, "after_s": 0.0, "moving": False,
+                                   "recovery": "configured again"})
                 telemetry = self._attempt(table, cells, servos, protocol)
             except (LinkFault, BoardRefused) as fault:
                 if isinstance(fault, BoardRefused) and not garbled(fault):
@@ -383,6 +387,30 @@ class SerialRobot(Robot[SerialConfig]):
         raise LinkFaultError(f"the attempt failed {len(faults)} times on link faults before the robot moved "
                              f"(last: {faults[-1]['fault']}); check the link to {self.config.port} or raise "
                              f"robot.trial_attempts", faults)
+
+    def _board_restarted(self) -> str:
+        """Why the board no longer holds the limits pushed at connect, after setting them (and its
+        rest pose and watchdog) again; '' when it holds them.
+
+        A board that restarts (a brown-out as the servos start, its loop watchdog) keeps the link
+        but comes back with its compiled limits, so it would no longer refuse what this run's
+        narrower ones (calibrated, or robot.servo_min_deg/servo_max_deg) leave out. Only such
+        limits tell a restart from the host, so with any, the first is read back before each
+        attempt; the default limits are the compiled ones, and a restart loses nothing of them.
+        """
+        narrowed = [(joint, servo) for joint, servo in self.config.servo_map.items()
+                    if self.limits[servo].source != "default"]
+        if not narrowed:
+            return ""
+        joint, servo = narrowed[0]
+        reply = self._link().request(Cmd.get_limits, servo)   # ack: command, servo, min, max, compiled min, max
+        held, pushed = (reply.integer(2), reply.integer(3)), (self.limits[servo].low, self.limits[servo].high)
+        if held == pushed:
+            return ""
+        self._configure_board()
+        return (f"the board at {self.config.port} had restarted: it held [{held[0]}, {held[1]}] for {joint} (servo "
+                f"{servo}), not the [{pushed[0]}, {pushed[1]}] ({self.limits[servo].source}) set at connect, so its "
+                f"limits, rest pose and watchdog were set again before the robot moved")
 
     def _fault_while_moving(self, faults: list[dict[str, Any]]) -> LinkFaultError:
         """The link failed once the robot moved: recover the link for the next attempt, and say so."""
