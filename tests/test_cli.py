@@ -133,3 +133,26 @@ def test_ctrl_c_finishes_the_record(outside):
     assert "stopped by Ctrl-C" in err
     record = read_record(outside / "run" / "trials.mcap")
     assert record.complete and len(record.trials) >= 2
+
+
+def test_ctrl_c_as_the_command_starts_is_one_line_not_a_traceback(outside):
+    """The console script imports gaitlab.cli before main() runs; that import takes no NumPy (the
+    public names load when used), so a Ctrl-C in the first second lands in main() and its line."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    probe = subprocess.run([sys.executable, "-c", "import sys, gaitlab.cli; "
+                            "print([m for m in ('numpy', 'gaitlab.contracts') if m in sys.modules])"],
+                           capture_output=True, text=True, timeout=60)
+    assert probe.stdout.strip() == "[]", probe.stderr
+    script = Path(sys.executable).parent / "gaitlab"   # the installed console script, as a user starts it
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "gaitlab"]
+    proc = subprocess.Popen([*command, "budget=2", *SHORT, "hydra.run.dir=run"], cwd=outside, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert "stopped by Ctrl-C" in err.splitlines()[-1]
