@@ -81,7 +81,7 @@ def build_robot(overrides: list[str]) -> Robot[Any]:
 class _Console:
     """The operator's side: lines out, answers in, one per line (a terminal, a pipe or a pty)."""
 
-    def __init__(self, stdin: TextIO, stdout: TextIO):
+    def __init__(self, stdin: TextIO | None, stdout: TextIO):
         self.stdin, self.stdout = stdin, stdout
 
     def say(self, text: str) -> None:
@@ -89,7 +89,8 @@ class _Console:
 
     def ask(self, prompt: str) -> str:
         self.say(prompt)
-        line = self.stdin.readline()
+        # no input at all (a process started with its stdin closed) ends the calibration as an ended input does
+        line = self.stdin.readline() if self.stdin is not None else ""
         if not line:
             raise RobotError("gaitlab calibrate: the operator's input ended before the calibration did; nothing "
                              "was saved and the robot is at rest")

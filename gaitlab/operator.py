@@ -131,10 +131,17 @@ class Console(Operator):
         reader = threading.Thread(target=self._read, args=(stream or sys.stdin,), daemon=True, name="gaitlab-console")
         reader.start()
 
-    def _read(self, stream: TextIO) -> None:
-        for line in iter(stream.readline, ""):
-            self._lines.put((line.strip(), None))
-        self._lines.put(None)  # end of input
+    def _read(self, stream: TextIO | None) -> None:
+        """Queue each line as it is typed, then the end of input (``q``). A process started with
+        its input closed (no terminal at all: sys.stdin is None), or whose input is closed under
+        the reader, has reached the end of its input too, rather than wait for a line forever."""
+        try:
+            for line in iter(stream.readline, "") if stream is not None else ():
+                self._lines.put((line.strip(), None))
+        except (OSError, ValueError):
+            pass
+        finally:
+            self._lines.put(None)  # end of input
 
     def say(self, text: str) -> None:
         with contextlib.suppress(OSError, ValueError):  # a closed terminal does not stop the run

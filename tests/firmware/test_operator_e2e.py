@@ -141,3 +141,29 @@ def test_an_attempt_that_did_not_end_ok_is_not_offered_to_be_marked_invalid(sim,
     assert not [line for line in output if line.startswith("[invalid]")]
     trial = read_record(run / "trials.mcap").trials[0].event
     assert (trial.outcome.value, trial.stage.value, trial.action.value) == ("refused", "limits", "penalise")
+
+
+def test_no_input_at_all_stops_a_run_and_a_calibration_as_the_end_of_input_does(sim, tmp_path):
+    """Started with its stdin closed (a service, a script run with <&-), the console has no input:
+    the run stops cleanly before its first trial and says so, the calibration ends in one line."""
+    import os
+    import subprocess
+    import sys
+
+    def without_stdin(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "gaitlab", *args], cwd=tmp_path,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=60,
+                              preexec_fn=lambda: os.close(0))
+
+    run = tmp_path / "run"
+    ran = without_stdin("robot=serial", f"robot.port={sim.link}", "budget=2", *QUICK, f"hydra.run.dir={run}")
+    assert ran.returncode == 0 and "Traceback" not in ran.stderr, ran.stderr
+    assert ran.stderr.strip().splitlines()[-1] == (f"gaitlab: stopped (the operator's input ended) after 0 trials; every "
+                                                   f"finished trial is in {run}/trials.mcap; `gaitlab resume {run}` "
+                                                   f"continues")
+    assert read_record(run / "trials.mcap").complete
+    calibrated = without_stdin("calibrate", "robot=serial", f"robot.port={sim.link}", "robot.backoff_s=0.1",
+                               "--joint", "left.2")
+    assert calibrated.returncode == 2 and "Traceback" not in calibrated.stderr, calibrated.stderr
+    assert calibrated.stderr.strip() == ("gaitlab: error: gaitlab calibrate: the operator's input ended before the "
+                                         "calibration did; nothing was saved and the robot is at rest")
