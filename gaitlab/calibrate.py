@@ -30,6 +30,7 @@ def main(argv: list[str], stdin: TextIO | None = None, stdout: TextIO | None = N
     args = _parser().parse_intermixed_args(argv)
     console = _Console(stdin or sys.stdin, stdout or sys.stdout)
     robot = build_robot(args.overrides)
+    robot.calibrating = True  # a named limits file is the one this calibration writes
     saved = ""
     try:
         with robot:   # closed however it ends: the board is told to stop and rest

@@ -489,6 +489,9 @@ class Robot(Plugin[ConfigT], abc.ABC):
         self.config: ConfigT = _plugin_config(self, config)
         self.seed = seed
         self.connected = False
+        #: set by ``gaitlab calibrate`` before it connects: what only a calibration writes (the
+        #: serial robot's named limits file) need not exist yet
+        self.calibrating = False
 
     @property
     def joints(self) -> tuple[str, ...]:

@@ -14,7 +14,7 @@ import pytest
 from firmware_support import servo_writes
 
 from gaitlab.contracts import JointTable, Protocol
-from gaitlab.errors import RobotError
+from gaitlab.errors import ConfigError, RobotError
 from gaitlab.plugins.robots.serial import SerialConfig, SerialRobot
 from gaitlab.plugins.robots.serial import limits as saved_limits
 from gaitlab.plugins.robots.serial.protocol import Cmd
@@ -149,3 +149,22 @@ def test_ctrl_c_in_a_calibration_says_nothing_was_saved_and_rests_the_robot(boar
     assert errors == ["gaitlab calibrate: stopped by Ctrl-C; nothing was saved and the robot was told to rest"]
     board.wait_wire(lambda w: w.way == ">" and w.command == Cmd.stop, after=mark, timeout=5)
     assert not os.path.exists(limits_file())
+
+
+def test_a_named_limits_file_that_is_not_there_stops_a_run_but_a_calibration_starts_it(sim, tmp_path, scripted):
+    """A typo in robot.limits_file would run the robot on the wider default limits without a word."""
+    missing = tmp_path / "limits-typo.json"
+    with pytest.raises(ConfigError, match=r"robot\.limits_file=.*limits-typo\.json: there is no such file; fix the "
+                                          r"path, calibrate the board into it") as caught:
+        robot_on(sim, limits_file=str(missing)).connect()
+    assert "\n" not in str(caught.value)
+    op = scripted(["calibrate", "robot=serial", f"robot.port={sim.link}", f"robot.limits_file={missing}",
+                   *CALIBRATE, "--yes"], tmp_path, use_pty=False)
+    op.expect("[ask]")
+    op.send("s")                                  # the lower limit: where it is
+    op.expect("[ask]")
+    op.send("s")                                  # the upper limit
+    assert str(missing) in op.expect("[calibrate] saved")
+    assert op.finish() == 0
+    with robot_on(sim, limits_file=str(missing)) as robot:   # now there: the run uses it
+        assert robot.describe()["limits_file"] == str(missing)

@@ -3,7 +3,9 @@
 ``gaitlab calibrate`` saves each servo's range, found with a person watching, in one JSON file
 per board (the board's id from ``identify``: its factory MAC):
 ``$XDG_CONFIG_HOME/gaitlab/limits/<board id>.json`` (``~/.config/...`` without
-``XDG_CONFIG_HOME``), or the file ``robot.limits_file`` names. Later runs load it at connect.
+``XDG_CONFIG_HOME``), or the file ``robot.limits_file`` names. Later runs load it at connect;
+a file the config names must exist (only ``gaitlab calibrate`` may start it), while the board's
+own file is simply absent until the board is calibrated.
 
 Which limits a servo gets, per servo id (:func:`effective_limits`):
 
@@ -55,6 +57,16 @@ def limits_path(setting: str, board_id: str) -> Path | None:
     if setting == OFF:
         return None
     return Path(setting).expanduser() if setting else config_dir() / "limits" / f"{board_id}.json"
+
+
+def check_named_file(path: Path) -> None:
+    """A limits file the config names must be there: a typo in its path would otherwise run the
+    robot on the wider default limits without a word (the board's own file may be missing: an
+    uncalibrated board)."""
+    if not path.is_file():
+        raise ConfigError(f"robot.limits_file={path}: there is no such file; fix the path, calibrate the board "
+                          f"into it (gaitlab calibrate robot=serial robot.limits_file={path} --joint JOINT), or "
+                          f"leave robot.limits_file empty for the board's own file")
 
 
 def load(path: Path | None, board_id: str) -> dict[int, tuple[int, int]]:

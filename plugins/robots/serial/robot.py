@@ -227,6 +227,8 @@ class SerialRobot(Robot[SerialConfig]):
         """The board's calibrated limits (its own file, found by the id it reported) under this config."""
         board_id = str(self.board["board_id"])
         self.limits_file = saved_limits.limits_path(self.config.limits_file, board_id)
+        if self.config.limits_file and self.limits_file is not None and not self.calibrating:
+            saved_limits.check_named_file(self.limits_file)
         calibrated = saved_limits.load(self.limits_file, board_id)
         self.limits = saved_limits.effective_limits(self.config, calibrated)
         for joint, angle in self.config.rest_pose_deg.items():
