@@ -56,7 +56,7 @@ def main(argv: list[str]) -> int:
     if args.repeat:
         check_new_folder(out_dir, "--out")
     operator = operator_for(plan.settings, plan.choices["robot"].info.cls) if args.repeat else Operator()
-    run = Run(plan, out_dir, progress=console.print_progress if plan.live else None, operator=operator)
+    run = Run(plan, out_dir, progress=console.print_progress if plan.live else None, operator=operator, asks=False)
     if args.export:
         export_table(run, policy, Path(args.export))
         console.say(export_line(run, policy, source, args.export))

@@ -214,7 +214,7 @@ def load(folder: Path, registry: Registry) -> Loaded:
         raise ConfigError(f"{path}: {exc}") from None
     if not record.trials:
         raise ConfigError(f"{path} holds no finished trial; there is nothing to report")
-    return Loaded(path, record, plan, Plugins(plan), registry)
+    return Loaded(path, record, plan, Plugins(plan, asks=False), registry)
 
 
 def run_report(folder: Path, out: Path, registry: Registry, gif: bool = True) -> Path:
@@ -322,7 +322,7 @@ def _walk_telemetry(run: Loaded, out: Path) -> tuple[Telemetry | None, str, Any]
     if run.plugins.robot.simulator:
         cfg = composition.config_from_yaml(run.record.config_yaml, run.registry, [f"seed={JUDGE_SEED}", *NO_PRIOR])
         plan = composition.plan(cfg, run.registry)
-        player = Run(plan, out / "walk")
+        player = Run(plan, out / "walk", asks=False)
         played = player.play(run.recommended(), 1, {"source": str(run.path)})
         if played and played[0].event.measured:
             what = "the recommendation on the run's simulator"
@@ -539,7 +539,7 @@ def true_fitness(job: Loaded, out: Path, registry: Registry, repeats: int = JUDG
                                        ([f"seed={JUDGE_SEED}"] if noisy else []) + NO_PRIOR)
     plan = composition.plan(cfg, registry)
     folder = out / "truth" / (name or job.path.parent.name)
-    played = Run(plan, folder).play(np.asarray(rec.policy, dtype=float), repeats if noisy else 1,
+    played = Run(plan, folder, asks=False).play(np.asarray(rec.policy, dtype=float), repeats if noisy else 1,
                                     {"source": str(job.path)})
     how = f"mean of {{}} noisy trials (seed {JUDGE_SEED})" if noisy else "played again (the job ran noise-free)"
     return judged([m.event for m in played], how)

@@ -63,20 +63,33 @@ class _Stop(Exception):
 
 
 class Plugins:
-    """The four plugins of a plan, built, and how reasons name each."""
+    """The four plugins of a plan, built, and how reasons name each.
 
-    def __init__(self, run_plan: RunPlan):
+    ``asks=False`` builds no optimiser: playing a recorded policy (``gaitlab play``, the report's
+    walk and judge) asks for none, and an optimiser may need files the run read when it started
+    (``ite``'s map, on another machine or moved since), which a play must not depend on."""
+
+    def __init__(self, run_plan: RunPlan, asks: bool = True):
         choices = run_plan.choices
         self.gait: Gait[Any] = _build(choices["gait"], lambda c: c.info.cls(c.config))
-        self.optimiser: Optimiser[Any] = _build(
-            choices["optimiser"], lambda c: c.info.cls(self.gait.space, c.config, run_plan.seed))
+        self._optimiser: Optimiser[Any] | None = None
+        if asks:
+            self._optimiser = _build(choices["optimiser"],
+                                     lambda c: c.info.cls(self.gait.space, c.config, run_plan.seed))
         self.fitness: Fitness[Any] = _build(choices["fitness"], lambda c: c.info.cls(c.config))
         self.robot: Robot[Any] = _build(choices["robot"], lambda c: c.info.cls(c.config, run_plan.seed))
         self.names = {kind: choice.label for kind, choice in choices.items()}
         _check_joints(self.gait, self.robot, self.names)
-        _check_prior_fitness(self.optimiser, self.fitness, self.names)
-        _check_prior_protocol(self.optimiser, run_plan.protocol, self.names)
-        priors.warm_start(self.optimiser, run_plan.priors, self.names["optimiser"])
+        if self._optimiser is not None:
+            _check_prior_fitness(self._optimiser, self.fitness, self.names)
+            _check_prior_protocol(self._optimiser, run_plan.protocol, self.names)
+            priors.warm_start(self._optimiser, run_plan.priors, self.names["optimiser"])
+
+    @property
+    def optimiser(self) -> Optimiser[Any]:
+        if self._optimiser is None:
+            raise RuntimeError("these plugins were built to play a policy (asks=False): they have no optimiser")
+        return self._optimiser
 
 
 def _build(choice: Choice, make: Callable[[Choice], Any]) -> Any:
@@ -153,14 +166,14 @@ class Run:
 
     def __init__(self, run_plan: RunPlan, out_dir: Path, progress: Progress | None = None,
                  operator: Operator | None = None, label: str = "", watch: Watch | None = None,
-                 samples: LiveSamples | None = None, told: Told | None = None):
+                 samples: LiveSamples | None = None, told: Told | None = None, asks: bool = True):
         self.plan = run_plan
         self.watch, self.told = watch, (told or None)
         self.out_dir = Path(out_dir)
         self.progress = progress
         self.operator = operator or Operator()
         self.label = label
-        self.plugins = Plugins(run_plan)
+        self.plugins = Plugins(run_plan, asks)   # asks=False: a play, which needs no optimiser
         self.executor = TrialExecutor(self.plugins.gait, self.plugins.fitness, self.plugins.robot,
                                       run_plan.protocol, run_plan.settings, self.plugins.names)
         self.executor.live = _guarded(samples) if samples else None  # a hook may be false: nobody watches

@@ -535,3 +535,21 @@ def test_a_map_built_with_another_trial_protocol_is_one_line(tiny_map, outside):
     rested = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=1", "protocol.rest_s=0.5",
                          "hydra.run.dir=rested", cwd=outside)   # the rest after a trial measures nothing
     assert rested.code == 0, rested.stderr
+
+
+def test_an_ite_run_whose_map_has_gone_is_still_reported_played_and_judged(tiny_map, outside):
+    """Playing a recorded policy asks no optimiser: the lab machine that plays the learnt gait, or
+    reports the run, need not hold the map it was adapted from."""
+    shutil.copytree(tiny_map, outside / "map")
+    adapt = (*ITE, "optimiser.repertoire=map", "budget=2", "optimiser.stop_fraction=0")
+    assert run_gaitlab(*adapt, "hydra.run.dir=adapted", cwd=outside).code == 0
+    assert run_gaitlab("-m", *adapt, "seed=3", "hydra.sweep.dir=sweep", cwd=outside).code == 0
+    shutil.rmtree(outside / "map")
+
+    report = run_gaitlab("report", "adapted", cwd=outside)   # with its walk: the recommendation played
+    assert report.code == 0 and (outside / "adapted" / "report" / "walk.gif").exists(), report.stderr
+    played = run_gaitlab("play", "adapted", "--repeat", "1", cwd=outside)
+    assert played.code == 0 and "the recommendation played 1 times" in played.stdout, played.stderr
+    judged = run_gaitlab("report", "sweep", "--repeats", "2", cwd=outside)
+    assert judged.code == 0 and "mean of 2 noisy trials" in (outside / "sweep" / "report" / "report.md").read_text(), \
+        judged.stderr
