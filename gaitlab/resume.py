@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -33,6 +32,7 @@ from gaitlab.continuation import Continuation, continuation
 from gaitlab.errors import ConfigError, RecordError
 from gaitlab.operator import Operator
 from gaitlab.recording import Record, RecordedEvent, Recorder, read_record, sync_folder
+from gaitlab.recording.writer import keep_damaged_original
 from gaitlab.registry import Registry
 from gaitlab.runfolder import command_line, find_record, locked
 from gaitlab.runner import Progress, Run, Told, Watch
@@ -139,21 +139,11 @@ class _Reopen:
 
     def _replace(self, partial: Path) -> None:
         if self.record.damage:
-            kept = _keep_original(self.path)
+            kept = keep_damaged_original(self.path)
             self.say(f"gaitlab: {self.path} was damaged: {'; '.join(self.record.damage)}; every event that reads "
                      f"is kept ({self.cont.trials} trials), and the original file is kept as {kept}")
         os.replace(partial, self.path)
         sync_folder(self.path.parent)
-
-
-def _keep_original(path: Path) -> Path:
-    """The damaged original, kept beside the record under a new name (a hard link where possible)."""
-    kept = path.with_name(f"{path.name}.damaged-{time.strftime('%Y%m%d-%H%M%S')}")
-    try:
-        os.link(path, kept)
-    except OSError:
-        shutil.copy2(path, kept)
-    return kept
 
 
 def _stderr(text: str) -> None:

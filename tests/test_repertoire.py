@@ -553,3 +553,56 @@ def test_an_ite_run_whose_map_has_gone_is_still_reported_played_and_judged(tiny_
     judged = run_gaitlab("report", "sweep", "--repeats", "2", cwd=outside)
     assert judged.code == 0 and "mean of 2 noisy trials" in (outside / "sweep" / "report" / "report.md").read_text(), \
         judged.stderr
+
+
+def _chunk_offsets(path: Path) -> list[tuple[int, int]]:
+    """Each chunk of a record: its offset and how many records it holds."""
+    from gaitlab.recording.scan import walk
+    from mcap.records import Chunk
+
+    return [(item.offset, len(item.inner)) for item in walk(path.read_bytes())
+            if isinstance(getattr(item, "record", None), Chunk)]
+
+
+def _damage_at(path: Path, offset: int, length: int = 40) -> None:
+    """Flip bytes inside a chunk, as a bad sector would."""
+    data = bytearray(path.read_bytes())
+    for i in range(offset + 100, offset + 100 + length):
+        data[i] ^= 0x55
+    path.write_bytes(bytes(data))
+
+
+def test_a_finished_map_whose_elites_are_damaged_adapts_and_resumes_into_the_same_map(tiny_map, outside):
+    """Every batch still reads: the archive they fill is the map; a resume writes its elites again
+    and keeps the damaged file beside it."""
+    shutil.copytree(tiny_map, outside / "map")
+    record = outside / "map" / "repertoire.mcap"
+    *_, (elites_at, _) = _chunk_offsets(record)   # the elites are the last chunk, written at the end
+    _damage_at(record, elites_at)
+    assert read_map(record).finished and not read_map(record).elites   # marked finished, its elites lost
+
+    adapted = run_gaitlab(*ITE, "optimiser.repertoire=map", "budget=2", "hydra.run.dir=adapt", cwd=outside)
+    assert adapted.code == 0, adapted.stderr
+    resumed = run_gaitlab("resume", "map", cwd=outside)
+    assert resumed.code == 0 and "was damaged" in resumed.stdout + resumed.stderr, resumed.stderr
+    again, original = read_map(record), read_map(tiny_map / "repertoire.mcap")
+    assert again.finished and again.elites == original.elites and again.batches == original.batches
+    assert len(list((outside / "map").glob("repertoire.mcap.damaged-*"))) == 1
+
+
+def test_a_cut_map_with_a_damaged_batch_resumes_into_the_uninterrupted_map(tiny_map, outside):
+    """The batches after the damaged one were asked by emitters told it: they are evaluated again,
+    and come out as they were."""
+    shutil.copytree(tiny_map, outside / "map")
+    record = outside / "map" / "repertoire.mcap"
+    chunks = _chunk_offsets(record)
+    record.write_bytes(record.read_bytes()[:chunks[4][0]])   # cut before batch 5: a kill
+    _damage_at(record, chunks[1][0])                          # and batch 2 unreadable
+    assert [b.number for b in read_map(record).batches] == [1, 3, 4]
+
+    resumed = run_gaitlab("resume", "map", cwd=outside)
+    assert resumed.code == 0, resumed.stderr
+    assert "batches 1 to 1 are kept; 2 readable batches after the damage are evaluated again" \
+        in resumed.stdout + resumed.stderr
+    assert batches(record) == batches(tiny_map / "repertoire.mcap")   # the same policies, scored the same
+    assert read_map(record).elites == read_map(tiny_map / "repertoire.mcap").elites

@@ -150,10 +150,29 @@ class MapRecord:
     batches: list[BatchMessage] = field(default_factory=list)
     elites: list[EliteMessage] = field(default_factory=list)
     finished: bool = False
+    #: what the reading could not read, and why (empty for a file as gaitlab wrote it)
+    damage: list[str] = field(default_factory=list)
 
     @property
     def config_yaml(self) -> str:
         return self.metadata.get("config", {}).get("yaml", "")
+
+    @property
+    def whole_batches(self) -> list[BatchMessage]:
+        """The batches 1..k before the first one damage took: what a fresh MAP-Elites can be told
+        again in order (each later batch was asked by emitters told the missing one)."""
+        whole = []
+        for number, batch in enumerate(self.batches, start=1):
+            if batch.number != number:
+                break
+            whole.append(batch)
+        return whole
+
+    @property
+    def elites_whole(self) -> bool:
+        """Whether the finished map's elites all read (the mark after them counts them)."""
+        written = self.metadata.get(DONE_METADATA, {}).get("elites", "")
+        return self.finished and written.isdigit() and int(written) == len(self.elites)
 
     def facts(self, name: str) -> dict[str, Any]:
         """A metadata record's entries, JSON values decoded (plain strings kept as they are)."""
@@ -175,7 +194,9 @@ def read_map(path: str | os.PathLike[str]) -> MapRecord:
     record = MapRecord(path, {})
     topics: dict[int, str] = {}
     for item in items:
-        if not isinstance(item, Damage):
+        if isinstance(item, Damage):
+            record.damage.append(f"{item.length} bytes at offset {item.offset} unreadable ({item.why})")
+        else:
             _take(record, item, topics)
     if record.metadata.get("gaitlab", {}).get("kind") != KIND:
         raise RecordError(f"{path} is not a repertoire's record (a run's trials.mcap?); build one with "

@@ -19,6 +19,7 @@ import contextlib
 import errno
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 from collections.abc import Callable
@@ -271,3 +272,14 @@ def _motion_of(metadata: dict[str, dict[str, str]]) -> Motion | None:
     text = metadata.get("robot", {}).get("gaitlab.motion")
     data = json.loads(text) if text else None
     return Motion.from_json(data) if isinstance(data, dict) else None
+
+
+def keep_damaged_original(path: Path) -> Path:
+    """A damaged record, kept beside it under a new name (a hard link where possible) before a
+    resume replaces it with what reads of it."""
+    kept = path.with_name(f"{path.name}.damaged-{time.strftime('%Y%m%d-%H%M%S')}")
+    try:
+        os.link(path, kept)
+    except OSError:
+        shutil.copy2(path, kept)
+    return kept

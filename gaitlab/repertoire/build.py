@@ -19,6 +19,7 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ import gaitlab
 from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError, RecordError
 from gaitlab.recording.maps import DONE_METADATA, MAP_RECORD, BatchMessage, EliteMessage, MapRecord, MapRecorder, read_map
-from gaitlab.recording.writer import sync_folder
+from gaitlab.recording.writer import keep_damaged_original, sync_folder
 from gaitlab.repertoire.descriptors import FEET_NAMES, NAMES
 from gaitlab.repertoire.evaluate import Spec
 from gaitlab.repertoire.workers import Pool, pool_for
@@ -288,38 +289,55 @@ def resume(folder: str | Path, say: Say | None = None) -> BuildSummary:
 
     path = find_map(folder)
     record = read_map(path)
-    if record.finished:
+    if record.elites_whole:
         raise ConfigError(f"the map in {path} is finished ({len(record.batches)} batches); build a larger one "
                           f"with `gaitlab repertoire repertoire.evaluations=N` in a new folder")
     registry = Registry.load()
     run_plan = composition.plan(composition.config_from_yaml(record.config_yaml, registry), registry)
     builder = Builder(run_plan, say)
-    builder.map.replay(record.batches)
-    builder.batches = list(record.batches)
-    builder.earlier_s = record.batches[-1].elapsed_s if record.batches else 0.0
-    builder.resumed = len(record.batches) * builder.settings.batch
+    kept = record.whole_batches   # after a damaged batch, the rest is evaluated again (the same policies)
+    builder.map.replay(kept)
+    builder.batches = list(kept)
+    builder.earlier_s = kept[-1].elapsed_s if kept else 0.0
+    builder.resumed = len(kept) * builder.settings.batch
     if say:
-        say(f"gaitlab: resuming the map in {path}: {len(record.batches)} batches kept")
-    return builder.run(lambda: _reopen(path, record))
+        say(f"gaitlab: resuming the map in {path}: {len(kept)} batches kept")
+    return builder.run(lambda: _reopen(path, record, kept, say))
 
 
-def _reopen(path: Path, record: MapRecord) -> MapRecorder:
-    """The record written again (its metadata and batches) into a partial copy that then replaces it."""
+def _reopen(path: Path, record: MapRecord, kept: list[BatchMessage], say: Say | None) -> MapRecorder:
+    """The record written again (its metadata and the kept batches) into a partial copy that then
+    replaces it; a damaged original is kept beside it, as a run's record is."""
     partial = path.with_name(f".{path.name}.partial")
     partial.unlink(missing_ok=True)  # left by a kill during an earlier copy; the record itself is intact
     recorder = MapRecorder(partial, {name: {k: v for k, v in data.items() if k != "crc32"}
                                      for name, data in record.metadata.items() if name != DONE_METADATA})
     try:
-        for batch in record.batches:
+        for batch in kept:
             recorder.write_batch(batch)
     except BaseException:
         recorder.close()
         partial.unlink(missing_ok=True)
         raise
+    if record.damage:
+        _say_damage(path, record, kept, keep_damaged_original(path), say)
     os.replace(partial, path)
     sync_folder(path.parent)
     recorder.path = path
     return recorder
+
+
+def _say_damage(path: Path, record: MapRecord, kept: list[BatchMessage], original: Path, say: Say | None) -> None:
+    """What the damage cost: the batches kept, the ones evaluated again, where the original is."""
+    again = len(record.batches) - len(kept)
+    redone = f"; {again} readable batches after the damage are evaluated again" if again else ""
+    text = (f"gaitlab: {path} was damaged: {'; '.join(record.damage)}; batches 1 to {len(kept)} are kept{redone}, "
+            f"and the original file is kept as {original}")
+    (say or _stderr)(text)
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 def find_map(run: str | Path) -> Path:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import RecordError
-from gaitlab.recording.maps import EliteMessage, MapRecord, read_map
+from gaitlab.recording.maps import BatchMessage, EliteMessage, MapRecord, read_map
 from gaitlab.repertoire.build import Grid, MapElites, find_map
 
 
@@ -60,23 +60,27 @@ def load(path: str | Path) -> Repertoire:
     A finished map is read from its elites; one cut off by a kill is the archive its recorded
     batches fill (a resume goes on from the same archive)."""
     record = read_map(find_map(path))
-    if record.finished:
+    if record.elites_whole:
         elites = record.elites
-    else:   # cut before its settings or first batch were on disk: nothing to rebuild yet
-        elites = _rebuilt_elites(record) if record.batches and record.facts("repertoire") else []
+    else:   # cut off by a kill, or its elites damaged: the archive its whole batches fill
+        batches = record.whole_batches
+        elites = _rebuilt_elites(record, batches) if batches and record.facts("repertoire") else []
+    if not elites and record.damage:
+        raise RecordError(f"{record.path} is damaged and no elite or batch of it reads "
+                          f"({'; '.join(record.damage)}); build the map again with `gaitlab repertoire`")
     if not elites:
         raise RecordError(f"{record.path} holds no elite yet; let `gaitlab repertoire` evaluate at least one "
                           f"batch (or `gaitlab resume {record.path.parent}` finish it)")
     return _repertoire(record, elites)
 
 
-def _rebuilt_elites(record: MapRecord) -> list[EliteMessage]:
+def _rebuilt_elites(record: MapRecord, batches: list[BatchMessage]) -> list[EliteMessage]:
     facts = record.facts("repertoire")
     grid = Grid(tuple(facts["descriptors"]), tuple(tuple(r) for r in facts["ranges"]), tuple(facts["cells"]))
     settings = _settings(record)
     dimension = int(record.facts("gait")["dimension"])
     elites = MapElites(dimension, grid, settings, int(record.facts("gaitlab")["seed"]))
-    for batch in record.batches:  # added in the order they were told: the same archive
+    for batch in batches:  # added in the order they were told: the same archive
         elites.add(batch)
     return elites.elites()
 
