@@ -801,6 +801,7 @@ def plan(cfg: DictConfig, registry: Registry, recorded_priors: tuple[Any, ...] |
         cfg = copy.deepcopy(cfg)
         cfg.prior = run.prior   # the record names the runs from anywhere
     cfg = _absolute_paths(cfg, choices)
+    cfg = _pinned_settings(cfg, choices)
     protocol = Protocol(**dataclasses.asdict(run.protocol))
     loaded = recorded_priors if recorded_priors is not None else \
         priors.load(run.prior, choices, registry, lambda text: config_from_yaml(text, registry), run.protocol)
@@ -827,6 +828,18 @@ def _absolute_paths(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
                 copied = True
                 setattr(choice.config, f.name, absolute)
                 cfg[kind][f.name] = absolute
+    return cfg
+
+
+def _pinned_settings(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
+    """Each plugin's ``pinned()`` settings, set in its config and in the config the record keeps."""
+    copied = False
+    for kind, choice in choices.items():
+        for key, value in choice.info.cls.pinned(choice.config).items():
+            cfg = cfg if copied else copy.deepcopy(cfg)
+            copied = True
+            setattr(choice.config, key, value)
+            cfg[kind][key] = value
     return cfg
 
 

@@ -269,6 +269,14 @@ class Plugin(Generic[ConfigT]):
         config: ConfigT = cls.Config()
         return config
 
+    @classmethod
+    def pinned(cls, config: ConfigT) -> dict[str, Any]:
+        """Settings the run records for this plugin as it starts, from what the plugin would read
+        then (``optimiser=ite``: how many batches of a map still being built it adapts from), so a
+        resume and a replay build it as it was although that has changed since. Nothing by default;
+        a setting already pinned (a resume's, a replay's) is left as it is."""
+        return {}
+
 
 def _config_argument(cls: type) -> type | None:
     """The config class ``cls`` names as its type argument (``Gait[WaveConfig]``), if any."""

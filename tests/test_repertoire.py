@@ -606,3 +606,23 @@ def test_a_cut_map_with_a_damaged_batch_resumes_into_the_uninterrupted_map(tiny_
         in resumed.stdout + resumed.stderr
     assert batches(record) == batches(tiny_map / "repertoire.mcap")   # the same policies, scored the same
     assert read_map(record).elites == read_map(tiny_map / "repertoire.mcap").elites
+
+
+def test_an_ite_run_on_a_map_still_being_built_resumes_and_replays_once_the_map_has_grown(tiny_map, outside):
+    """The run records how much of the map it read (optimiser.batches): the map's own resume adds
+    elites the run never saw, and its resume and replay still ask what it asked."""
+    shutil.copytree(tiny_map, outside / "map")
+    record = outside / "map" / "repertoire.mcap"
+    record.write_bytes(record.read_bytes()[:_chunk_offsets(record)[2][0]])   # a build killed after batch 2
+    adapt = (*ITE, "optimiser.repertoire=map", "optimiser.stop_fraction=0")
+    assert run_gaitlab(*adapt, "budget=3", "hydra.run.dir=adapt", cwd=outside).code == 0
+    shutil.copy(tiny_map / "repertoire.mcap", record)   # the map resumed to its end (the uninterrupted map)
+
+    resumed = run_gaitlab("resume", "adapt", "budget=5", cwd=outside)
+    assert resumed.code == 0, resumed.stderr
+    replayed = run_gaitlab("robot=replay", "robot.log=adapt/trials.mcap", "hydra.run.dir=again", cwd=outside)
+    assert replayed.code == 0 and "answers 5 logged, 0 repeat, 0 nearest" in replayed.stdout, replayed.stderr
+
+    def told(run: str) -> list:
+        return [(t.event.policy, t.event.told) for t in read_record(outside / run / "trials.mcap").trials]
+    assert told("adapt") == told("again")   # the resume asked trials 1-3 as recorded, or it would have refused

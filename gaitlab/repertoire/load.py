@@ -54,24 +54,44 @@ class Repertoire:
         return scaled
 
 
-def load(path: str | Path) -> Repertoire:
+def load(path: str | Path, batches: int = 0) -> Repertoire:
     """The map in ``path`` (a ``gaitlab repertoire`` run folder or its ``repertoire.mcap``).
 
     A finished map is read from its elites; one cut off by a kill is the archive its recorded
-    batches fill (a resume goes on from the same archive)."""
+    batches fill (a resume goes on from the same archive). ``batches=N``: the archive of its
+    first N batches, as the map was when it held N (finished or not since)."""
     record = read_map(find_map(path))
-    if record.elites_whole:
-        elites = record.elites
+    used = record.whole_batches
+    if batches:
+        used = _first_batches(record, batches)
+        elites = _rebuilt_elites(record, used)
+    elif record.elites_whole:
+        elites, used = record.elites, record.batches
     else:   # cut off by a kill, or its elites damaged: the archive its whole batches fill
-        batches = record.whole_batches
-        elites = _rebuilt_elites(record, batches) if batches and record.facts("repertoire") else []
+        elites = _rebuilt_elites(record, used) if used and record.facts("repertoire") else []
     if not elites and record.damage:
         raise RecordError(f"{record.path} is damaged and no elite or batch of it reads "
                           f"({'; '.join(record.damage)}); build the map again with `gaitlab repertoire`")
     if not elites:
         raise RecordError(f"{record.path} holds no elite yet; let `gaitlab repertoire` evaluate at least one "
                           f"batch (or `gaitlab resume {record.path.parent}` finish it)")
-    return _repertoire(record, elites)
+    return _repertoire(record, elites, len(used), finished=record.elites_whole and len(used) == len(record.batches))
+
+
+def whole_batches(path: str | Path) -> int:
+    """How many batches of the map in ``path`` a cut-off map's archive holds now (0 for a
+    finished map, whose elites never change): what a run adapting from it pins."""
+    record = read_map(find_map(path))
+    return 0 if record.elites_whole else len(record.whole_batches)
+
+
+def _first_batches(record: MapRecord, count: int) -> list[BatchMessage]:
+    whole = record.whole_batches
+    if len(whole) < count:
+        raise RecordError(f"{record.path} holds {len(whole)} whole batches, but the run adapted from its first "
+                          f"{count} (optimiser.batches={count}): the map was replaced or damaged since; give the "
+                          f"map the run adapted from")
+    return whole[:count]
 
 
 def _rebuilt_elites(record: MapRecord, batches: list[BatchMessage]) -> list[EliteMessage]:
@@ -94,7 +114,7 @@ def _settings(record: MapRecord) -> Any:
     return RepertoireConfig(**known)
 
 
-def _repertoire(record: MapRecord, elites: list[EliteMessage]) -> Repertoire:
+def _repertoire(record: MapRecord, elites: list[EliteMessage], batches: int, finished: bool) -> Repertoire:
     facts, gait = record.facts("repertoire"), record.facts("gait")
     config = _config(record)
     return Repertoire(
@@ -104,8 +124,8 @@ def _repertoire(record: MapRecord, elites: list[EliteMessage]) -> Repertoire:
         gait=str(gait["name"]), gait_config=config.get("gait", {}), parameters=list(gait["parameters"]),
         robot=str(record.facts("robot")["name"]), fitness_name=str(config.get("fitness", {}).get("name", "")),
         descriptor_names=tuple(facts["descriptors"]), ranges=tuple(tuple(r) for r in facts["ranges"]),
-        grid=tuple(facts["cells"]), evaluations=len(record.batches) * int(facts["batch"]),
-        finished=record.finished, facts=facts, protocol=dict(record.facts("gaitlab").get("protocol") or {}))
+        grid=tuple(facts["cells"]), evaluations=batches * int(facts["batch"]),
+        finished=finished, facts=facts, protocol=dict(record.facts("gaitlab").get("protocol") or {}))
 
 
 def _config(record: MapRecord) -> dict[str, Any]:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.contracts import Optimiser, Recommendation, SearchSpace
-from gaitlab.errors import ConfigError
+from gaitlab.errors import ConfigError, GaitlabError
 from gaitlab.hookspecs import hookimpl
 from gaitlab.settings import setting
 
@@ -50,6 +50,9 @@ class IteConfig:
     stop_fraction: float = setting(0.9, low=0.0, high=10.0,
                                    help="stop once a tried elite is expected to reach this fraction of the best "
                                         "the model expects on the map (0: never stop early)")
+    batches: int = setting(0, low=0, high=10_000_000,
+                           help="adapt from the map's first N batches (0: all; a run on a map still being built "
+                                "or cut off records how many it read, so its resume and replay read the same)")
 
 
 class IteOptimiser(Optimiser[IteConfig]):
@@ -59,7 +62,7 @@ class IteOptimiser(Optimiser[IteConfig]):
 
     def __init__(self, space: SearchSpace, config: IteConfig | None = None, seed: int = 0):
         super().__init__(space, config, seed)
-        self.map = _load_map(self.config.repertoire, space)
+        self.map = _load_map(self.config.repertoire, space, self.config.batches)
         self.points = self.map.normalised_descriptors()
         best = float(np.max(self.map.fitness))
         self.scale = best if best > 0 else 1.0  # the paper's units: the map's best gait is 1
@@ -68,6 +71,20 @@ class IteOptimiser(Optimiser[IteConfig]):
         self.tried: list[int] = []      # the elite of each tell
         self.residuals: list[float] = []
         self._asked: int | None = None
+
+    @classmethod
+    def pinned(cls, config: IteConfig) -> dict[str, Any]:
+        """A map that is not finished grows when it is resumed: the run records how many of its
+        batches it adapts from, or its resume and replay would ask elites it never saw."""
+        if config.batches or not config.repertoire:
+            return {}
+        from gaitlab.repertoire.load import whole_batches
+
+        try:
+            count = whole_batches(config.repertoire)
+        except GaitlabError:   # no map there: building the optimiser says so in its own words
+            return {}
+        return {"batches": count} if count else {}
 
     def scored_with(self) -> str:
         return str(self.map.fitness_name)
@@ -157,14 +174,14 @@ def matern52(a: np.ndarray, b: np.ndarray, length_scale: float) -> np.ndarray:
     return kernel
 
 
-def _load_map(path: str, space: SearchSpace) -> Any:
+def _load_map(path: str, space: SearchSpace, batches: int = 0) -> Any:
     """The map at ``path``, checked against the run's gait (its parameter names, in order)."""
     if not path:
         raise ConfigError("optimiser=ite needs a map: set optimiser.repertoire=PATH to the run folder of "
                           "`gaitlab repertoire` (docs/adaptation.md)")
     from gaitlab.repertoire import load
 
-    found = load(path)
+    found = load(path, batches)
     names = tuple(p["name"] for p in found.parameters)
     if names != tuple(space.names):
         raise ConfigError(f"optimiser.repertoire={path} maps gait {found.gait!r} with parameters {', '.join(names)}, "
