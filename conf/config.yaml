@@ -41,7 +41,7 @@ hydra:
       file:
         class: logging.FileHandler
         formatter: simple
-        filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+        filename: ${hydra.runtime.output_dir}/gaitlab.log   # a map's too (its job is named repertoire)
     root:
       level: INFO
       handlers: [console, file]

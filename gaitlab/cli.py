@@ -53,6 +53,9 @@ _HELP_FLAGS = {"-h", "--help"}
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``gaitlab`` console script."""
     argv = sys.argv[1:] if argv is None else argv
+    from gaitlab.runfolder import remember_command
+
+    remember_command(argv)   # the lock's note names the command as typed, `gaitlab repertoire ...` too
     logging.raiseExceptions = False  # a log file on a full disk must not print tracebacks over the run
     try:
         code = _dispatch(argv)
@@ -479,8 +482,9 @@ def _check_one_mode(argv: list[str]) -> None:
         raise ConfigError(f"{' and '.join(modes)} cannot go together (Hydra does one of them at a time); {example}")
 
 
-def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) -> int:
-    """A Hydra job per composed config: a run (``_task``) unless ``job`` says otherwise."""
+def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None, job_name: str = "") -> int:
+    """A Hydra job per composed config: a run (``_task``) unless ``job`` says otherwise, and
+    ``job_name`` its Hydra job name (in ``.hydra/hydra.yaml``: what the folder was made by)."""
     from gaitlab.registry import Registry
 
     argv = _joined_priors(argv)
@@ -506,7 +510,7 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None) ->
         composition.check_overrides(overrides, registry, multirun=any(a in _MULTIRUN_FLAGS for a in argv))
     task = hydra.main(version_base=None, config_path=f"pkg://{composition.CONFIG_MODULE}",
                       config_name=composition.CONFIG_NAME)(lambda cfg: (job or _task)(cfg, registry))
-    sys.argv = [sys.argv[0], *argv]
+    sys.argv = [sys.argv[0], *argv, *([f"hydra.job.name={job_name}"] if job_name else [])]
     if not checked:   # Hydra prints (--cfg, --hydra-help, --info): `| head` must not end in its traceback
         sys.stdout = _PipeSafe(sys.stdout)
     try:
@@ -602,7 +606,9 @@ def _repertoire(argv: list[str]) -> int:
 
         console.say(_REPERTOIRE_HELP)
         return 0
-    return _run(argv, job=_repertoire_task)
+    from gaitlab.runfolder import MAP_COMMAND
+
+    return _run(argv, job=_repertoire_task, job_name=MAP_COMMAND)
 
 
 _REPERTOIRE_HELP = """\

@@ -24,6 +24,7 @@ from gaitlab.errors import ConfigError, GaitlabError, RecordError
 
 DEFAULT_RECORD = "trials.mcap"
 MAP_RECORD = "repertoire.mcap"   # a map's record (gaitlab.recording.maps writes it): no run's
+MAP_COMMAND = "repertoire"       # the command that builds maps, and the Hydra job name of its folders
 LOCK_NAME = ".gaitlab.lock"
 
 
@@ -43,6 +44,9 @@ def find_record(run: str | Path) -> Path:
         if (run / MAP_RECORD).is_file():   # a `gaitlab repertoire` folder: Hydra's config, a map, no trials
             raise RecordError(f"{run} is a map ({MAP_RECORD}), not a run; a run adapts from it with "
                               f"optimiser=ite optimiser.repertoire={run}, and `gaitlab report {run}` draws it")
+        if (run / ".hydra").is_dir() and _subcommand(run) == [MAP_COMMAND]:   # a map killed before its record
+            raise RecordError(f"{run} holds no {MAP_RECORD}: its map stopped before it recorded a batch, so nothing "
+                              f"is lost and there is nothing to resume; start it again: {_started_with(run)}")
         if (run / ".hydra").is_dir():   # Hydra wrote the run's config, then the run was stopped: killed, a power cut
             raise RecordError(f"{run} holds no {path.name}: its run stopped before it recorded a trial, so nothing "
                               f"is lost and there is nothing to resume; start it again: {_started_with(run)}")
@@ -63,7 +67,21 @@ def _started_with(run: Path) -> str:
     if not isinstance(overrides, list):   # an empty file too: a list is written whole, "[]" when empty
         return f"give its command again with hydra.run.dir={run}"
     kept = [str(o) for o in overrides if not str(o).startswith("hydra.run.dir=")]
-    return " ".join(shlex.quote(word) for word in ["gaitlab", *kept, f"hydra.run.dir={run}"])   # pasted into a shell
+    words = ["gaitlab", *_subcommand(run), *kept, f"hydra.run.dir={run}"]
+    return " ".join(shlex.quote(word) for word in words)   # pasted into a shell
+
+
+def _subcommand(run: Path) -> list[str]:
+    """The command that made the folder's Hydra job, when it is not a run: Hydra's job name
+    (``gaitlab repertoire`` names its jobs ``repertoire``; a run's is ``gaitlab``)."""
+    import yaml
+
+    try:
+        saved = yaml.safe_load((run / ".hydra" / "hydra.yaml").read_text(errors="replace"))
+        name = saved["hydra"]["job"]["name"]
+    except (OSError, yaml.YAMLError, TypeError, KeyError):
+        return []
+    return [MAP_COMMAND] if name == MAP_COMMAND else []
 
 
 def run_records(folder: Path, depth: int = 32) -> list[Path]:
@@ -191,6 +209,17 @@ def refusals_leave_no_config(folder: Path, record: str, config_subdir: str | Non
         raise
 
 
+#: the words the command was given, its subcommand included (Hydra is handed the overrides alone)
+_given: list[str] | None = None
+
+
+def remember_command(words: list[str]) -> None:
+    """Keep the command's words for :func:`command_line`, before Hydra gets ``sys.argv``."""
+    global _given
+    _given = list(words)
+
+
 def command_line() -> str:
     """How this process was started, for the lock's note (``gaitlab resume RUN``)."""
-    return " ".join(["gaitlab", *sys.argv[1:]])[:200]
+    words = sys.argv[1:] if _given is None else _given
+    return " ".join(["gaitlab", *words])[:200]

@@ -626,3 +626,28 @@ def test_an_ite_run_on_a_map_still_being_built_resumes_and_replays_once_the_map_
     def told(run: str) -> list:
         return [(t.event.policy, t.event.told) for t in read_record(outside / run / "trials.mcap").trials]
     assert told("adapt") == told("again")   # the resume asked trials 1-3 as recorded, or it would have refused
+
+
+def test_a_map_killed_before_its_first_batch_names_the_command_that_builds_it_again(outside):
+    """The lock names the map's command, and the folder's resume prints `gaitlab repertoire ...`
+    (not a run's command, which would start 100 trials of optimisation in the map's folder)."""
+    settings = (*TINY, "repertoire.evaluations=40", "repertoire.batch=40", "repertoire.worlds=1",
+                "repertoire.workers=1")
+    proc = start_gaitlab("repertoire", *settings, "hydra.run.dir=cut", cwd=outside)
+    lock = outside / "cut" / ".gaitlab.lock"
+    deadline = time.monotonic() + 60
+    while not (lock.exists() and lock.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    note = lock.read_text()
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert "(gaitlab repertoire gait=interp3 " in note
+    (outside / "cut" / "repertoire.mcap").unlink(missing_ok=True)   # killed a moment earlier: no record yet
+
+    resumed = run_gaitlab("resume", "cut", cwd=outside)
+    assert resumed.code == 2 and resumed.stderr.count("\n") == 1, resumed.stderr
+    assert "cut holds no repertoire.mcap: its map stopped before it recorded a batch" in resumed.stderr
+    command = resumed.stderr.split("start it again: ")[1].split()
+    assert command[:2] == ["gaitlab", "repertoire"] and command[-1] == "hydra.run.dir=cut"
+    again = run_gaitlab(*command[1:], cwd=outside)
+    assert again.code == 0 and read_map(outside / "cut" / "repertoire.mcap").finished, again.stderr
