@@ -600,12 +600,37 @@ def _task(cfg: Any, registry: Registry) -> None:
         sys.exit(code)   # a signal stops the whole sweep
 
 
+#: the run settings a map build does not use, and what does that job for a map
+_NOT_FOR_MAPS = {
+    "budget": "a map's size is repertoire.evaluations=N",
+    "budget_minutes": "a map's size is repertoire.evaluations=N (Ctrl-C stops a build, `gaitlab resume` goes on)",
+    "prior": "a map starts from random policies; prior=RUN warm-starts a run",
+    "optimiser": "MAP-Elites builds the map (repertoire.emitter chooses its emitter); a run adapts from it "
+                 "with optimiser=ite",
+    "retest": "a map scores every policy in repertoire.worlds worlds instead",
+    "record": "a map's record is repertoire.mcap in its run folder (hydra.run.dir=)",
+    "web": "a map has no live page; its live line shows each batch",
+    "foxglove": "a map is not streamed to Foxglove",
+}
+
+
+def _refuse_run_settings(argv: list[str]) -> None:
+    """A run setting given to ``gaitlab repertoire`` would be accepted and do nothing: refused."""
+    for arg in argv:
+        key = arg.partition("=")[0].lstrip("+~")
+        if arg.startswith("-") or "=" not in arg or key.split(".")[0] not in _NOT_FOR_MAPS:
+            continue
+        raise ConfigError(f"gaitlab repertoire does not use {arg}: {_NOT_FOR_MAPS[key.split('.')[0]]}; "
+                          f"leave it out")
+
+
 def _repertoire(argv: list[str]) -> int:
     if _HELP_FLAGS & set(argv):
         from gaitlab import console
 
         console.say(_REPERTOIRE_HELP)
         return 0
+    _refuse_run_settings(argv)
     from gaitlab.runfolder import MAP_COMMAND
 
     return _run(argv, job=_repertoire_task, job_name=MAP_COMMAND)

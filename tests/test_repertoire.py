@@ -651,3 +651,13 @@ def test_a_map_killed_before_its_first_batch_names_the_command_that_builds_it_ag
     assert command[:2] == ["gaitlab", "repertoire"] and command[-1] == "hydra.run.dir=cut"
     again = run_gaitlab(*command[1:], cwd=outside)
     assert again.code == 0 and read_map(outside / "cut" / "repertoire.mcap").finished, again.stderr
+
+
+@pytest.mark.parametrize("setting", ["budget=5", "prior=elsewhere", "web.enabled=true", "optimiser=cmaes",
+                                     "retest.every=2", "budget_minutes=1"])
+def test_a_run_setting_a_map_does_not_use_is_one_line_before_anything_is_written(outside, setting):
+    small = ("repertoire.evaluations=8", "repertoire.batch=8", "repertoire.workers=1")
+    result = run_gaitlab("repertoire", *TINY, *small, setting, "hydra.run.dir=map", cwd=outside)
+    assert result.code == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert f"gaitlab repertoire does not use {setting}: " in result.stderr
+    assert not (outside / "map").exists()
