@@ -40,7 +40,7 @@ from omegaconf.errors import OmegaConfBaseException
 from gaitlab.contracts import Plugin, Protocol
 from gaitlab.errors import ConfigError, GaitlabError, RecordError, UnknownPluginError, closest, did_you_mean
 from gaitlab.registry import KINDS, PluginInfo, Registry
-from gaitlab.runfolder import holder, record_name as saved_record_name
+from gaitlab.runfolder import SWEEP_CONFIG, holder, record_name as saved_record_name
 from gaitlab.settings import RunConfig, check_config, check_run_config
 
 CONFIG_MODULE = "gaitlab.conf"
@@ -544,8 +544,8 @@ def check_sweep_folders(cfg: Any) -> None:
     sweep = Path(str(cfg.hydra.sweep.dir))
     given = f"hydra.sweep.dir={sweep}"
     _check_folder(sweep, given, "hydra.sweep.dir")
-    if (sweep / "multirun.yaml").exists():
-        raise ConfigError(f"{given} already holds a sweep ({sweep / 'multirun.yaml'}); choose a new "
+    if (sweep / SWEEP_CONFIG).exists():
+        raise ConfigError(f"{given} already holds a sweep ({sweep / SWEEP_CONFIG}); choose a new "
                           f"hydra.sweep.dir so its config and records are not overwritten")
     taken: dict[str, int] = {}
     # every job's folder, the sweep's folder new or not: hydra.sweep.subdir may lead out of it
@@ -664,9 +664,6 @@ def _carry(check: Any, config: DictConfig) -> None:
     except GaitlabError as exc:
         raise Refused(exc) from None
 
-
-#: the sweep's own config, which Hydra's sweeper writes into the sweep's folder before any job
-SWEEP_CONFIG = "multirun.yaml"
 
 
 def _check_sweep_config_writable(config: DictConfig) -> None:

@@ -95,7 +95,10 @@ def _load_one(given: str, choices: dict[str, Any], registry: Any, read_config: R
     from gaitlab.recording import read_record
     from gaitlab.runfolder import find_record
 
-    path = find_record(given)
+    try:
+        path = find_record(given)
+    except GaitlabError as exc:
+        raise type(exc)(f"prior={given}: {exc}") from None
     record = read_record(path)
     if not record.config_yaml:
         raise RecordError(f"prior={given}: {path} holds no gaitlab config; give the folder of a gaitlab run")

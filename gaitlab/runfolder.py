@@ -26,6 +26,7 @@ DEFAULT_RECORD = "trials.mcap"
 MAP_RECORD = "repertoire.mcap"   # a map's record (gaitlab.recording.maps writes it): no run's
 MAP_COMMAND = "repertoire"       # the command that builds maps, and the Hydra job name of its folders
 LOCK_NAME = ".gaitlab.lock"
+SWEEP_CONFIG = "multirun.yaml"   # Hydra writes it in a sweep's folder
 
 
 class FolderBusyError(ConfigError):
@@ -50,8 +51,17 @@ def find_record(run: str | Path) -> Path:
         if (run / ".hydra").is_dir():   # Hydra wrote the run's config, then the run was stopped: killed, a power cut
             raise RecordError(f"{run} holds no {path.name}: its run stopped before it recorded a trial, so nothing "
                               f"is lost and there is nothing to resume; start it again: {_started_with(run)}")
+        if (run / SWEEP_CONFIG).is_file():   # a sweep's folder: its jobs are the runs
+            raise RecordError(f"{run} is a sweep ({SWEEP_CONFIG}), not a run; give its jobs' folders, e.g. "
+                              f"{','.join(str(job) for job in _sweep_jobs(run)[:2]) or run / '0'}")
         raise RecordError(f"{run} holds no {path.name}; give the folder of a gaitlab run")
     return path
+
+
+def _sweep_jobs(sweep: Path) -> list[Path]:
+    """The sweep's job folders that hold a record, in job order."""
+    jobs = [p for p in sweep.iterdir() if p.is_dir() and (p / record_name(p)).is_file()]
+    return sorted(jobs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else 0, p.name))
 
 
 def _started_with(run: Path) -> str:

@@ -293,3 +293,13 @@ def test_the_report_judges_a_run_with_a_prior_without_the_earlier_run(tmp_path):
     shutil.rmtree(tmp_path / "a")
     value, how = report.true_fitness(report.load(tmp_path / "b", REGISTRY), tmp_path / "report", REGISTRY, repeats=2)
     assert np.isfinite(value) and "2" in how
+
+
+def test_a_sweep_given_as_a_prior_names_prior_and_the_sweeps_jobs(tmp_path):
+    swept = run_gaitlab("-m", *FAST, "budget=2", "seed=0,1", "hydra.sweep.dir=sweep", cwd=tmp_path)
+    assert swept.code == 0, swept.stderr
+    line = refusal(run_gaitlab(*FAST, "budget=2", "prior=sweep", "hydra.run.dir=b", cwd=tmp_path))
+    sweep = tmp_path / "sweep"   # prior= paths are made absolute
+    assert line == (f"gaitlab: error: prior={sweep}: {sweep} is a sweep (multirun.yaml), not a run; give its "
+                    f"jobs' folders, e.g. {sweep / '0'},{sweep / '1'}")
+    assert run_gaitlab(*FAST, "budget=3", "prior=sweep/0,sweep/1", "hydra.run.dir=c", cwd=tmp_path).code == 0

@@ -44,11 +44,15 @@ def map_figure(repertoire: Repertoire, path: Path) -> Path:
     (x_low, x_high), (y_low, y_high) = repertoire.ranges[:2]
     image = ax.imshow(drawn_grid(repertoire).T, origin="lower", aspect="auto", cmap="viridis",
                       extent=(x_low, x_high, y_low, y_high), interpolation="nearest")
-    fig.colorbar(image, ax=ax, label=f"fitness ({repertoire.fitness_name}), mean of {repertoire.worlds.shape[1]} worlds")
+    fig.colorbar(image, ax=ax, label=f"fitness ({repertoire.fitness_name}), mean of {_worlds(repertoire.worlds.shape[1])}")
     ax.set_xlabel(_label(repertoire.descriptor_names[0]))
     ax.set_ylabel(_label(repertoire.descriptor_names[1]))
     ax.set_title(f"{repertoire.gait} on {repertoire.robot}: {len(repertoire)} elites, {repertoire.evaluations} evaluations")
     return save(fig, path)
+
+
+def _worlds(count: int) -> str:
+    return "1 world" if count == 1 else f"{count} worlds"
 
 
 def _label(name: str) -> str:
@@ -64,7 +68,7 @@ def map_markdown(repertoire: Repertoire, figure: Path) -> str:
     lines = [f"# Map of {repertoire.gait} on {repertoire.robot}", "",
              f"![map]({figure.name})", "",
              f"- record: `{repertoire.path}` ({state})",
-             f"- evaluations: {repertoire.evaluations}, each in {repertoire.worlds.shape[1]} worlds",
+             f"- evaluations: {repertoire.evaluations}, each in {_worlds(repertoire.worlds.shape[1])}",
              f"- grid: {' x '.join(map(str, repertoire.grid))} cells over "
              + ", ".join(f"{n} [{lo:g}, {hi:g}]" for n, (lo, hi) in zip(repertoire.descriptor_names, repertoire.ranges)),
              f"- elites: {len(repertoire)} of {cells} cells ({100 * len(repertoire) / cells:.0f}%)",
