@@ -217,9 +217,15 @@ def _run_log(run: Path) -> Iterator[None]:
     from gaitlab.runfolder import find_record
 
     record = find_record(run)
-    folder = record.parent
+    with _log_into(record.parent if _is_mcap(record) else None):   # not a record: resume refuses it in a line
+        yield
+
+
+@contextlib.contextmanager
+def _log_into(folder: Path | None) -> Iterator[None]:
+    """``folder/gaitlab.log`` takes this process's log lines while it runs (none: no log)."""
     handler = None
-    if _is_mcap(record) and folder.is_dir() and os.access(folder, os.W_OK):   # else resume refuses it in a line
+    if folder is not None and folder.is_dir() and os.access(folder, os.W_OK):
         handler = logging.FileHandler(folder / "gaitlab.log")
         handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
         logging.getLogger().addHandler(handler)
@@ -665,7 +671,7 @@ def _repertoire_task(cfg: Any, registry: Registry) -> None:
         with locked(out_dir, command_line()), refusals_leave_no_config(out_dir, MAP_RECORD, hydra_cfg.output_subdir):
             run_plan = composition.plan(cfg, registry)
             with _map_stops(out_dir):
-                summary = build(run_plan, out_dir, say=console.say if cfg.live else None)
+                summary = build(run_plan, out_dir, say=console.say_logged if cfg.live else None)
     except GaitlabError as exc:
         sys.exit(_report(exc))  # inside Hydra: exit here, or Hydra prints its own traceback
     _say_map(summary)
@@ -691,8 +697,8 @@ def _map_stops(folder: Path) -> Iterator[None]:
 def _say_map(summary: Any) -> None:
     from gaitlab import console
 
-    console.say(f"map: {summary.elites}/{summary.cells} cells filled by {summary.evaluations} evaluations in "
-                f"{summary.elapsed_s:.1f} s on {summary.where}; best {summary.best:.4g}; {summary.path}")
+    console.say_logged(f"map: {summary.elites}/{summary.cells} cells filled by {summary.evaluations} evaluations "
+                       f"in {summary.elapsed_s:.1f} s on {summary.where}; best {summary.best:.4g}; {summary.path}")
 
 
 def _resume_map(folder: str) -> int:
@@ -702,8 +708,8 @@ def _resume_map(folder: str) -> int:
 
     run = Path(folder)
     where = run if run.is_dir() else run.parent
-    with locked(where, command_line()), _map_stops(where):
-        _say_map(resume(folder, say=console.say))
+    with locked(where, command_line()), _log_into(where), _map_stops(where):
+        _say_map(resume(folder, say=console.say_logged))
     return 0
 
 

@@ -69,6 +69,12 @@ def print_progress(event: TrialEvent, status: Status) -> None:
     say(line)
 
 
+def say_logged(text: str) -> None:
+    """A line printed and logged to the run folder's gaitlab.log (a map's progress and summary)."""
+    LOG.info(text)
+    say(text)
+
+
 def log_progress(event: TrialEvent, status: Status) -> None:
     """The live line of an attempt, only to the run's log (``live=false``)."""
     LOG.info(progress_line(event, status))

@@ -72,6 +72,11 @@ def batches(path: Path) -> list[tuple[list, list, list]]:
 # ----------------------------------------------------------------------------- the map
 
 
+def test_a_maps_gaitlab_log_holds_its_live_lines_and_summary(tiny_map):
+    log = (tiny_map / "gaitlab.log").read_text()
+    assert "repertoire 200/200 evaluations" in log and "map: " in log and "cells filled by 200 evaluations" in log
+
+
 def test_the_official_reader_reads_one_valid_message_per_elite(tiny_map):
     with open(tiny_map / "repertoire.mcap", "rb") as stream:
         reader = make_reader(stream)
