@@ -10,6 +10,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "tests" / "plugin_examples"
 
@@ -81,3 +83,21 @@ def pip_install_target(source: Path, target: Path) -> Path:
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
                     "--target", str(target), str(copy)], check=True, capture_output=True, timeout=300)
     return target
+
+
+def check_rest_simulates_nothing(rested, fresh, world: str, table, protocol) -> None:
+    """A simulator puts the robot down afresh for every trial, so a rest's physics would never be
+    seen: ``rested`` (a connected simulator robot) builds and steps no world in a rest (its
+    attribute ``world`` stays as it was), and its trials around rests are ``fresh``'s, which
+    never rested."""
+    rested.rest(3.0)
+    assert getattr(rested, world) is None  # nothing was put down, let alone simulated
+    first = rested.run_trial(table, protocol, 0)
+    stepped = getattr(rested, world)
+    rested.rest(3.0)
+    assert getattr(rested, world) is stepped  # the trial's world, left as the trial ended
+    second = rested.run_trial(table, protocol, 1)
+    for telemetry, index in ((first, 0), (second, 1)):
+        alone = fresh.run_trial(table, protocol, index)
+        np.testing.assert_array_equal(telemetry.encoder_counts, alone.encoder_counts)
+        np.testing.assert_array_equal(telemetry.signals["pose"].values, alone.signals["pose"].values)

@@ -216,12 +216,18 @@ def test_a_record_holding_code_or_an_alias_bomb_is_refused_quickly(outside, yaml
 # ----------------------------------------------------------------------------- the machine around the run
 
 
-def test_a_full_disk_keeps_every_trial_before_it_and_resume_goes_on_once_there_is_room(tmp_path):
+def small_disk(tmp_path: Path, size: str) -> Path:
+    """A tmpfs of ``size`` at ``tmp_path/disk`` (the test is skipped where none can be mounted)."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=96k", "tmpfs", str(disk)], capture_output=True)
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(disk)], capture_output=True)
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a small tmpfs here ({mounted.stderr.decode().strip()})")
+    return disk
+
+
+def test_a_full_disk_keeps_every_trial_before_it_and_resume_goes_on_once_there_is_room(tmp_path):
+    disk = small_disk(tmp_path, "96k")
     try:
         result = run_gaitlab(*FAST, "budget=200", "hydra.run.dir=disk/run", cwd=tmp_path)
         assert result.code == 2
@@ -246,11 +252,7 @@ def test_a_full_disk_keeps_every_trial_before_it_and_resume_goes_on_once_there_i
 @pytest.fixture
 def full_disk(tmp_path) -> Path:
     """A small tmpfs at ``tmp_path/disk``, filled up by ``tmp_path/disk/filler``."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True)
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here ({mounted.stderr.decode().strip()})")
+    disk = small_disk(tmp_path, "64k")
     try:
         with open(disk / "filler", "wb", buffering=0) as filler, pytest.raises(OSError):
             while True:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import check_rest_simulates_nothing
 from gaitlab.contracts import JointTable, Protocol
 from gaitlab.errors import ConfigError, RobotError
 from gaitlab.plugins.robots.pymunk import PymunkRobot, gaitlab_robots
@@ -200,17 +201,4 @@ def test_rest_and_describe():
 
 
 def test_a_rest_simulates_nothing_and_the_next_trial_is_the_same_without_it():
-    """Every trial puts the robot down afresh, so a rest's physics would never be seen: a rest
-    builds and steps no world, and the trials around rests are those of a robot that never rested."""
-    rested, fresh = robot(noise=True), robot(noise=True)
-    rested.rest(3.0)
-    assert rested.world is None  # nothing was put down, let alone simulated
-    first = rested.run_trial(STILL, PROTOCOL, 0)
-    stepped = rested.world
-    rested.rest(3.0)
-    assert rested.world is stepped  # the trial's world, left as the trial ended
-    second = rested.run_trial(STILL, PROTOCOL, 1)
-    for rested_tel, index in ((first, 0), (second, 1)):
-        alone = fresh.run_trial(STILL, PROTOCOL, index)
-        np.testing.assert_array_equal(rested_tel.encoder_counts, alone.encoder_counts)
-        np.testing.assert_array_equal(rested_tel.signals["pose"].values, alone.signals["pose"].values)
+    check_rest_simulates_nothing(robot(noise=True), robot(noise=True), "world", STILL, PROTOCOL)
