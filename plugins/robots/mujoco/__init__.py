@@ -40,8 +40,9 @@ away from the leg (as in the pymunk robot and report 9.2.3), behind the hip towa
 foot moves inwards along its arc and pushes the nose out), which the side view cannot show.
 
 Trials. Each trial puts the robot down at the start line with the legs at rest (``settle_s``;
-so the rest between trials is not simulated, ``rest()`` returns at once), then plays the table ``protocol.cycles`` times inside one MuJoCo rollout at ``physics_hz``; the
-state is sampled as each command starts. A chassis tilted more than ``topple_deg`` from upright
+so the rest between trials is not simulated, ``rest()`` returns at once), then plays the table
+``protocol.cycles`` times inside one MuJoCo rollout at ``physics_hz``; the state is sampled as
+each command starts. A chassis tilted more than ``topple_deg`` from upright
 at a sample ends the trial there: ``Telemetry.outcome = "toppled"``, with the tilt and the time
 in the reason and ``info["toppled_at_s"]``; the run's ``outcomes.toppled`` rule applies (default:
 penalise). Within the platform's safe joint range a topple is rare (none in 120 random gaits);
