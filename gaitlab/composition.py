@@ -810,8 +810,8 @@ def _absolute_paths(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
     """Each plugin setting declared ``path=True`` that names an existing file or folder, made
     absolute in the plugin's config and in the config the record keeps (``optimiser.repertoire``,
     ``robot.log``): a resume or report from another folder finds it."""
-    copied = False
-    for kind, choice in choices.items():
+    def absolute(choice: Choice) -> dict[str, Any]:
+        made = {}
         for f in dataclasses.fields(choice.config):
             value = getattr(choice.config, f.name)
             words = f.metadata.get("path")
@@ -819,20 +819,25 @@ def _absolute_paths(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
                 continue
             if isinstance(words, tuple) and value in words:   # e.g. robot.limits_file=off: a word, not a file
                 continue
-            absolute = str(Path(value).expanduser().resolve())
-            if absolute != value:
-                cfg = cfg if copied else copy.deepcopy(cfg)
-                copied = True
-                setattr(choice.config, f.name, absolute)
-                cfg[kind][f.name] = absolute
-    return cfg
+            if (resolved := str(Path(value).expanduser().resolve())) != value:
+                made[f.name] = resolved
+        return made
+
+    return _set_on_plugins(cfg, choices, absolute)
 
 
 def _pinned_settings(cfg: DictConfig, choices: dict[str, Choice]) -> DictConfig:
     """Each plugin's ``pinned()`` settings, set in its config and in the config the record keeps."""
+    return _set_on_plugins(cfg, choices, lambda choice: choice.info.cls.pinned(choice.config))
+
+
+def _set_on_plugins(cfg: DictConfig, choices: dict[str, Choice],
+                    settings_of: Callable[[Choice], dict[str, Any]]) -> DictConfig:
+    """``settings_of(choice)`` set on each plugin's config and in the config the record keeps (a
+    copy of ``cfg``, made only when something is set: the caller's stays as it was)."""
     copied = False
     for kind, choice in choices.items():
-        for key, value in choice.info.cls.pinned(choice.config).items():
+        for key, value in settings_of(choice).items():
             cfg = cfg if copied else copy.deepcopy(cfg)
             copied = True
             setattr(choice.config, key, value)

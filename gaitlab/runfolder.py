@@ -53,15 +53,9 @@ def find_record(run: str | Path) -> Path:
                               f"is lost and there is nothing to resume; start it again: {_started_with(run)}")
         if (run / SWEEP_CONFIG).is_file():   # a sweep's folder: its jobs are the runs
             raise RecordError(f"{run} is a sweep ({SWEEP_CONFIG}), not a run; give its jobs' folders, e.g. "
-                              f"{','.join(str(job) for job in _sweep_jobs(run)[:2]) or run / '0'}")
+                              f"{','.join(str(job.parent) for job in run_records(run)[:2]) or run / '0'}")
         raise RecordError(f"{run} holds no {path.name}; give the folder of a gaitlab run")
     return path
-
-
-def _sweep_jobs(sweep: Path) -> list[Path]:
-    """The sweep's job folders that hold a record, in job order."""
-    jobs = [p for p in sweep.iterdir() if p.is_dir() and (p / record_name(p)).is_file()]
-    return sorted(jobs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else 0, p.name))
 
 
 def _started_with(run: Path) -> str:

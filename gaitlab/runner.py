@@ -490,24 +490,28 @@ class Run:
             retest=[RetestSummary(r.policy, r.source, r.values, r.mean, r.std, r.others) for r in retests])
         never = self._never_measured(rec.policy)
         if never and best is not None:   # e.g. a refused table told its penalty, above every measured value
-            message.optimiser_pick = {"policy": message.policy, "estimate": message.estimate, "basis": rec.basis}
-            message.policy, message.estimate = best.policy, best.fitness
-            message.physical = self.executor.physical(np.asarray(best.policy))
-            message.basis = f"best measured trial, #{best.number}: the optimiser's pick was {never}, never measured"
+            self._instead_of_pick(message, rec, best.policy, best.fitness,
+                                  f"best measured trial, #{best.number}: the optimiser's pick was {never}, never measured")
         elif never:
             message.basis = f"{rec.basis}; {never}, never measured: no trial of the run was measured and told"
         winner = max((r for r in retests if r.values), key=lambda r: r.mean, default=None)
         if winner is not None:
-            message.optimiser_pick = message.optimiser_pick or {"policy": message.policy, "estimate": message.estimate,
-                                                                "basis": rec.basis}
-            message.policy, message.estimate = winner.policy, winner.mean
-            message.physical = self.executor.physical(np.asarray(winner.policy))
-            message.basis = f"re-tested: mean of {len(winner.values)} repeats"
+            self._instead_of_pick(message, rec, winner.policy, winner.mean, f"re-tested: mean of {len(winner.values)} repeats")
         if self.pace.timed_out:
             message.stopped = f"budget_minutes={self.settings.budget_minutes:g} reached"
         elif self.optimiser_stopped:
             message.stopped = f"{self.plugins.names['optimiser']} finished: {self.optimiser_stopped}"
         return message
+
+    def _instead_of_pick(self, message: RecommendationMessage, rec: Recommendation, policy: Any, estimate: float,
+                         basis: str) -> None:
+        """Recommend ``policy`` instead of the optimiser's pick ``rec``, which the message keeps
+        beside it (the first replacement's: a later one replaces the recommendation only)."""
+        message.optimiser_pick = message.optimiser_pick or {"policy": rec.policy.tolist(), "estimate": float(rec.estimate),
+                                                            "basis": rec.basis}
+        message.policy, message.estimate = policy, estimate
+        message.physical = self.executor.physical(np.asarray(policy))
+        message.basis = basis
 
     def _never_measured(self, policy: np.ndarray) -> str:
         """How the trials of ``policy`` went when none was measured and told as measured (''

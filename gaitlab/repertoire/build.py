@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 import gaitlab
+from gaitlab import console
 from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError, RecordError
 from gaitlab.recording.maps import DONE_METADATA, MAP_RECORD, BatchMessage, EliteMessage, MapRecord, MapRecorder, read_map
@@ -333,11 +334,10 @@ def _say_damage(path: Path, record: MapRecord, kept: list[BatchMessage], origina
     redone = f"; {again} readable batches after the damage are evaluated again" if again else ""
     text = (f"gaitlab: {path} was damaged: {'; '.join(record.damage)}; batches 1 to {len(kept)} are kept{redone}, "
             f"and the original file is kept as {original}")
-    (say or _stderr)(text)
-
-
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
+    if say:
+        say(text)
+    else:
+        console.say(text, sys.stderr)
 
 
 def find_map(run: str | Path) -> Path:
