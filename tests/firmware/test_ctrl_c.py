@@ -35,6 +35,18 @@ def trial_started(board, after: int):  # type: ignore[no-untyped-def]
     return board.wait_wire(lambda w: w.way == ">" and w.command in (Cmd.play, Cmd.set_servo), after=after)
 
 
+def ctrl_c_in_the_trial(op, board) -> tuple:  # type: ignore[no-untyped-def]
+    """Start the waiting attempt (Enter), send one Ctrl-C once its motion is on the wire, and check
+    the first stop line; (the wire message the motion began with, when the Ctrl-C was sent)."""
+    mark = len(board.wire_log()) - 1
+    op.send("")
+    started = trial_started(board, mark)
+    interrupted = time.monotonic()
+    op.interrupt()
+    assert op.expect_error("gaitlab: stopping") == FIRST
+    return started, interrupted
+
+
 def servo_writes(board, start: float, end: float) -> list[tuple[int, int]]:
     """(servo, degrees) of every servo write between two time.monotonic() times, from the trace
     (whose clock is the same monotonic clock in microseconds, kept to 32 bits)."""
@@ -88,12 +100,7 @@ def test_one_ctrl_c_finishes_the_trial_in_flight_and_resume_runs_the_rest(board,
     assert "trial 1/3" in op.expect("[ready]")
     op.send("")
     assert "trial 2/3" in op.expect("[ready]")
-    mark = len(board.wire_log()) - 1
-    op.send("")
-    started = trial_started(board, mark)
-    interrupted = time.monotonic()
-    op.interrupt()
-    assert op.expect_error("gaitlab: stopping") == FIRST
+    started, interrupted = ctrl_c_in_the_trial(op, board)
     assert op.finish(timeout=30) == 130
     errors = op.drain_errors()
     assert errors[-1] == (f"gaitlab: stopped by Ctrl-C after 2 trials; every finished trial is in {run}/trials.mcap; "
@@ -131,11 +138,7 @@ def test_two_ctrl_c_rest_the_robot_now_keep_the_record_and_resume_runs_the_trial
     op.send("")
     review = op.expect("[review] trial 1 attempt 1")
     assert "trial 2/2" in op.expect("[ready]")
-    mark = len(board.wire_log()) - 1
-    op.send("")
-    started = trial_started(board, mark)
-    op.interrupt()
-    assert op.expect_error("gaitlab: stopping") == FIRST
+    started, _ = ctrl_c_in_the_trial(op, board)
     second = time.monotonic()
     op.interrupt()                                   # while trial 2 is still in flight
     assert op.finish(timeout=30) == 130
@@ -199,11 +202,7 @@ def test_ctrl_c_in_a_play_on_the_robot_stops_as_in_a_run_and_says_where_the_repe
     op = scripted(["play", "learnt", "--repeat", "3", "robot=serial", f"robot.port={board.link}", "console.review_s=0",
                    "robot.backoff_s=0.1", "--out", "played"], tmp_path, use_pty=True)
     assert "repeat 1/3" in op.expect("[ready]")
-    mark = len(board.wire_log()) - 1
-    op.send("")
-    started = trial_started(board, mark)
-    op.interrupt()
-    assert op.expect_error("gaitlab: stopping") == FIRST
+    started, _ = ctrl_c_in_the_trial(op, board)
     if signals == 2:
         op.interrupt()                               # while repetition 1 is still in flight
     assert op.finish(timeout=30) == 130
