@@ -41,10 +41,18 @@ def test_gaitlab_run_over_the_serial_robot_writes_its_record(sim, tmp_path, mode
     record = read_record(tmp_path / "run" / "trials.mcap")
     assert [t["number"] for t in record["/trial"]] == [1, 2, 3]
     assert all(t["info"]["mode"] == mode and t["faults"] == [] for t in record["/trial"])
-    # every step played, or skipped after a stall (stream mode: the host is the clock of a shared machine)
-    assert [len(c["angles_deg"][0]) + t["info"].get("skipped_steps", 0)
-            for c, t in zip(record["/command"], record["/trial"])] == [40, 40, 40]
-    assert len(record["/encoder"]) == 3
+    # every step played, or skipped after a stall (stream mode: the host is the clock of a shared
+    # machine); each trial's telemetry is the one its event names, since a stall long enough to
+    # lose the link adds an /attempt (and its telemetry) before the trial's retry
+    def of_trial(topic: str, trial: dict) -> dict:
+        return next(m for m in record[topic] if m["of"] == {"kind": "trial", "number": trial["number"],
+                                                              "attempt": trial["attempt"]})
+
+    attempts = [(a["number"], a["outcome"]) for a in record.get("/attempt", [])]
+    assert [len(of_trial("/command", t)["angles_deg"][0]) + t["info"].get("skipped_steps", 0)
+            for t in record["/trial"]] == [40, 40, 40], attempts
+    assert all(len(of_trial("/encoder", t)["t_s"]) for t in record["/trial"]), attempts
+    assert len(record["/encoder"]) == len(record["/trial"]) + len(attempts)   # one an attempt, as recorded
 
 
 def test_firmware_killed_mid_run_loses_nothing(sim, tmp_path):
