@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import time
 
 import pytest
@@ -84,8 +85,35 @@ def test_board_plays_on_its_own_clock(port):
     while not any(m.startswith(b"19,") for m in got.split(b";\r\n")) and time.monotonic() < deadline:
         got += port.read(max(1, port.in_waiting))  # waits up to 50 ms
         port.write(b"27;")
-    samples = [m for m in got.split(b";\r\n") if m.startswith(b"18,")]
-    assert len(samples) == 20, got
+    messages = got.split(b";\r\n")
+    samples = [m for m in messages if m.startswith(b"18,")]
+    done = [int(field) for field in next(m for m in messages if m.startswith(b"19,")).split(b",")[1:]]
+    played, skipped = done[1], done[5]
+    # A stall of this (shared) machine may make the board skip a late step rather than play two
+    # back to back; then the step is missing from the samples and counted as skipped, never lost.
+    steps = [int(s.split(b",")[2]) for s in samples]
+    assert played + skipped == 20 and skipped <= 2, got
+    assert len(samples) == played and steps == sorted(set(steps)) and steps[0] == 0, got
+    assert int(samples[-1].split(b",")[5]) <= skipped, got
     lateness_us = [int(s.split(b",")[1]) - 10000 * int(s.split(b",")[2]) for s in samples]
     assert sorted(lateness_us)[10] < 1000, lateness_us  # median: the board's 0.2 ms loop
     assert all(0 <= late < 20000 for late in lateness_us), lateness_us
+
+
+def test_a_stalled_board_skips_the_late_steps_and_counts_them(port, sim):
+    assert exchange(port, b"26,5000;14,2,0,1;15,0,90,90,80,80;16,21525;", 40).endswith(b"13,16,2;\r\n")
+    port.write(b"17,10,10000,1;")
+    time.sleep(0.05)
+    sim.proc.send_signal(signal.SIGSTOP)  # the board's loop blocks for 45 ms: four or five steps late
+    time.sleep(0.045)
+    sim.proc.send_signal(signal.SIGCONT)
+    got, deadline = b"", time.monotonic() + 5
+    while b"\n19," not in got and time.monotonic() < deadline:
+        got += port.read(max(1, port.in_waiting))
+        port.write(b"27;")
+    messages = got.split(b";\r\n")
+    done = [int(field) for field in next(m for m in messages if m.startswith(b"19,")).split(b",")[1:]]
+    steps = [int(m.split(b",")[2]) for m in messages if m.startswith(b"18,")]
+    played, skipped = done[1], done[5]
+    assert skipped >= 3 and played + skipped == 20, got  # late steps are skipped, not played back to back
+    assert len(steps) == played and len(set(range(20)) - set(steps)) == skipped, got
