@@ -64,7 +64,7 @@ def plan_of(registry, *overrides: str):  # type: ignore[no-untyped-def]
     from gaitlab import composition
 
     composition.store_schemas(registry)
-    return composition.plan(composition.compose_job(list(overrides), registry), registry)
+    return composition.plan(composition.compose_jobs(list(overrides), registry)[0], registry)
 
 
 def main() -> None:

@@ -30,7 +30,7 @@ REGISTRY = Registry.load()
 def plan_of(*overrides: str) -> composition.RunPlan:
     """The plan of ``gaitlab repertoire OVERRIDES``, composed and checked as the command does."""
     composition.store_schemas(REGISTRY)
-    return composition.plan(composition.compose_job(list(overrides), REGISTRY), REGISTRY)
+    return composition.plan(composition.compose_jobs(list(overrides), REGISTRY)[0], REGISTRY)
 
 
 def measure(workers: int, evaluations: int, batch: int, cluster: str) -> dict[str, float]:

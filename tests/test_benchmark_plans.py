@@ -1,0 +1,44 @@
+"""The benchmarks that compose a run's plan do it through composition's public functions.
+
+The benchmarks are not run by the suite (they take minutes to hours); the parts of them that use
+gaitlab's API are, so that a change to the API cannot leave a benchmark broken unseen."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture
+def benchmarks_importable(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    yield
+    for name in ("adaptation", "repertoire_quality", "repertoire_speed", "ite_model"):
+        sys.modules.pop(name, None)
+
+
+def test_the_map_quality_benchmark_composes_a_damaged_world(benchmarks_importable):
+    import repertoire_quality
+    from gaitlab.registry import Registry
+
+    plan = repertoire_quality.plan_of(Registry.load(), "gait=interp4", "robot=pymunk", "robot.locked_joints=[3]")
+    assert plan.choices["robot"].config.locked_joints == [3]
+
+
+def test_the_map_speed_benchmark_composes_a_build(benchmarks_importable):
+    import repertoire_speed
+
+    plan = repertoire_speed.plan_of("gait=interp4", "robot=pymunk", "repertoire.evaluations=64")
+    assert plan.choices["gait"].info.name == "interp4"
+
+
+def test_the_ite_model_benchmark_runs_only_settings_ite_has(benchmarks_importable):
+    import ite_model
+    from gaitlab.plugins.optimisers.ite import IteConfig
+
+    keys = {o.split("=")[0].removeprefix("optimiser.") for v in ite_model.VARIANTS.values() for o in v}
+    assert keys <= set(IteConfig.__dataclass_fields__), keys
