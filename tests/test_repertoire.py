@@ -406,15 +406,36 @@ def test_ite_recommends_the_gait_its_model_expects_most_of_not_the_luckiest_tria
     assert recommendation.estimate < 1.0 * scale
 
 
+def _paper(tiny_map, **settings) -> IteOptimiser:
+    """ite with M-BOA's published settings."""
+    return IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), kappa=0.05, scale_sd=0.0, stop_kappa=0.0,
+                                            **settings), 3)
+
+
 def test_one_lucky_trial_does_not_stop_ite(tiny_map):
-    optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5), 3)
+    optimiser = _paper(tiny_map, noise=0.5)
     poor = _far_low_elite(optimiser)
     optimiser.tell(optimiser.map.policies[poor], 1.0 * optimiser.scale)  # as good as the map's best, once
     assert optimiser.stop() == ""
-    again = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5), 3)
+    again = _paper(tiny_map, noise=0.5)
     best = int(np.argmax(again.prior))
     again.tell(again.map.policies[best], again.scale)  # the map's best, as good as the map says: done
     assert "a tried gait is expected to reach" in again.stop()
+
+
+def test_the_stopping_rule_s_bound_goes_on_while_the_untried_map_could_still_beat_the_tried_gait(tiny_map):
+    optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.5), 3)   # the defaults
+    best = int(np.argmax(optimiser.prior))
+    optimiser.tell(optimiser.map.policies[best], optimiser.scale)   # the map's best, as the map says: the paper stops
+    assert optimiser.config.stop_kappa > 0 and optimiser.stop() == ""
+    mean, sd = optimiser.posterior()
+    assert np.max(mean[optimiser.tried]) < optimiser.config.stop_fraction * np.max(mean + optimiser.config.stop_kappa * sd)
+    for _ in range(30):   # trials that keep finding what the map says: the model's doubt shrinks and it stops
+        if optimiser.stop():
+            break
+        policy = optimiser.ask()
+        optimiser.tell(policy, optimiser.prior[optimiser._elite_of(policy)] * optimiser.scale)
+    assert "a tried gait is expected to reach" in optimiser.stop(), len(optimiser.tried)
 
 
 def test_ite_takes_its_trial_noise_from_the_spread_of_the_map_over_its_worlds(tiny_map):
@@ -423,6 +444,24 @@ def test_ite_takes_its_trial_noise_from_the_spread_of_the_map_over_its_worlds(ti
     spread = np.var(repertoire.worlds, axis=1, ddof=1).mean() / optimiser.scale ** 2
     assert optimiser.noise == pytest.approx(max(spread, 0.001))
     assert IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), noise=0.02), 3).noise == 0.02
+
+
+def test_a_factor_on_the_whole_map_carries_one_trial_to_the_elites_unlike_the_one_tried(tiny_map):
+    kept = {}
+    for scale_sd in (0.0, 1.0):
+        optimiser = IteOptimiser(_space(), IteConfig(repertoire=str(tiny_map), scale_sd=scale_sd, noise=0.001,
+                                                     stop_fraction=0), 3)
+        best = int(np.argmax(optimiser.prior))
+        distance = np.linalg.norm(optimiser.points - optimiser.points[best], axis=1)
+        fair = np.flatnonzero(optimiser.prior > 0.3)
+        other = int(fair[np.argmax(distance[fair])])    # a fair gait that behaves least like the best one
+        optimiser.tell(optimiser.map.policies[best], 0.5 * optimiser.scale)   # the robot runs the best gait at half
+        mean, _ = optimiser.posterior()
+        assert mean[best] == pytest.approx(0.5, abs=0.02)
+        kept[scale_sd] = float(mean[other] / optimiser.prior[other])
+    # Without the factor a gait unlike the one tried keeps its map value; with it, it is expected
+    # lower too (the factor's posterior after one trial: half way from 1 to 0.5).
+    assert kept[0.0] > 0.95 and kept[1.0] < 0.8, kept
 
 
 # ----------------------------------------------------------------------------- the feet descriptors

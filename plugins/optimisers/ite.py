@@ -13,13 +13,20 @@ the elite that works best *here*:
   reality is from the simulator, which spreads to the elites of similar behaviour;
 - fitness is in normalised units (divided by the map's best fitness), so the paper's settings
   keep their meaning whatever the fitness's scale;
-- each ask is the elite maximising the upper confidence bound ``mu + kappa sigma`` (kappa 0.05,
-  as in the paper: the prior is trusted, exploration is mostly where the map says to look);
+- each ask is the elite maximising the upper confidence bound ``mu + kappa sigma``;
 - it stops (:meth:`Optimiser.stop`) once a tried elite is expected to reach ``stop_fraction``
-  (0.9) of the best the model expects anywhere on the map: the paper's stopping rule, judged on
-  the model's estimate of the tried elite rather than its one noisy trial;
+  (0.9) of the best the model expects anywhere on the map, ``mu + stop_kappa sigma`` at its best:
+  the paper's stopping rule when ``stop_kappa=0``, judged on the model's estimate of the tried
+  elite rather than its one noisy trial;
 - it recommends the tried elite the model expects most of (its trials pooled with its
-  neighbours'), not the luckiest single trial.
+  neighbours'), not the luckiest single trial;
+- beyond the paper, a factor on the whole map (``scale_sd``) is part of the residual's kernel:
+  a robot that runs the map's best gait at half its simulated value is expected to run the
+  others slower too, so the model keeps the map's ranking until trials say otherwise.
+
+The paper's settings are ``kappa=0.05 scale_sd=0 stop_kappa=0``. The defaults (0.3, 1, 0.3) were
+chosen on worlds and maps the adaptation benchmark does not use (benchmarks/ite_model.py,
+docs/adaptation.md).
 
 The run's gait must be the map's gait with the same parameters and settings, and its fitness the
 plugin the map was scored with (its settings may differ); a one-line error otherwise. docs/adaptation.md shows the commands.
@@ -42,7 +49,7 @@ from gaitlab.settings import setting
 @dataclass
 class IteConfig:
     repertoire: str = setting("", path=True, help="the map: a `gaitlab repertoire` run folder or its repertoire.mcap")
-    kappa: float = setting(0.05, low=0.0, high=100.0, help="UCB exploration weight (normalised fitness units)")
+    kappa: float = setting(0.3, low=0.0, high=100.0, help="UCB exploration weight (normalised fitness units)")
     length_scale: float = setting(0.4, low=1e-3, high=100.0, help="Matern 5/2 length scale in the unit descriptor space")
     noise: float = setting(0.0, low=0.0, high=10.0,
                            help="observation noise variance (normalised fitness units); 0: the spread of the map's "
@@ -50,6 +57,12 @@ class IteConfig:
     stop_fraction: float = setting(0.9, low=0.0, high=10.0,
                                    help="stop once a tried elite is expected to reach this fraction of the best "
                                         "the model expects on the map (0: never stop early)")
+    stop_kappa: float = setting(0.3, low=0.0, high=100.0,
+                                help="the stopping rule's best expected is mean + stop_kappa sd: how much of what the "
+                                     "model does not know yet keeps it trying (0: the paper's rule, the mean alone)")
+    scale_sd: float = setting(1.0, low=0.0, high=100.0,
+                              help="prior sd of a factor on the whole map's fitness (1 on average): how much the "
+                                   "robot's scale may differ from the simulator's (0: the map's scale is trusted)")
     batches: int = setting(0, low=0, high=10_000_000,
                            help="adapt from the map's first N batches (0: all; a run on a map still being built "
                                 "or cut off records how many it read, so its resume and replay read the same)")
@@ -122,9 +135,9 @@ class IteOptimiser(Optimiser[IteConfig]):
         model expects anywhere."""
         if not self.tried or self.config.stop_fraction <= 0:
             return ""
-        mean, _ = self.posterior()
+        mean, sd = self.posterior()
         reached = float(np.max(mean[self.tried]))
-        expected = float(np.max(mean))
+        expected = float(np.max(mean + self.config.stop_kappa * sd))
         if reached < self.config.stop_fraction * expected:
             return ""
         return (f"a tried gait is expected to reach {reached * self.scale:.4g}, at least "
@@ -145,16 +158,30 @@ class IteOptimiser(Optimiser[IteConfig]):
     def posterior(self) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and sd of the normalised fitness at every elite (prior: the map's fitness)."""
         if not self.tried:
-            return self.prior.copy(), np.ones(len(self.prior))
-        seen = self.points[self.tried]
-        gram = matern52(seen, seen, self.config.length_scale) + self.noise * np.eye(len(seen))
-        cross = matern52(self.points, seen, self.config.length_scale)
+            return self.prior.copy(), np.sqrt(self._prior_variance())
+        seen = np.asarray(self.tried)
+        gram = self._covariance(seen, seen) + self.noise * np.eye(len(seen))
+        cross = self._covariance(np.arange(len(self.prior)), seen)
         factor = np.linalg.cholesky(gram)
         alpha = np.linalg.solve(factor.T, np.linalg.solve(factor, np.asarray(self.residuals)))
         mean = self.prior + cross @ alpha
         v = np.linalg.solve(factor, cross.T)
-        variance = np.clip(1.0 - np.sum(v * v, axis=0), 0.0, None)
+        variance = np.clip(self._prior_variance() - np.sum(v * v, axis=0), 0.0, None)
         return mean, np.sqrt(variance)
+
+    def _covariance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The residual's prior covariance between elites ``a`` and ``b``: the Matern kernel over
+        behaviour plus a factor on the whole map (``scale_sd``: the residual of elite i is
+        (factor - 1) * prior_i). The factor is what one trial says of every elite at once: that this
+        robot runs the whole map slower or faster than the simulator, not only the gaits that
+        behave like the one tried."""
+        covariance = matern52(self.points[a], self.points[b], self.config.length_scale)
+        covariance += self.config.scale_sd ** 2 * np.outer(self.prior[a], self.prior[b])
+        return covariance
+
+    def _prior_variance(self) -> np.ndarray:
+        variance: np.ndarray = 1.0 + self.config.scale_sd ** 2 * self.prior ** 2
+        return variance
 
 
 def map_noise(worlds: np.ndarray, floor: float = 0.001) -> float:
