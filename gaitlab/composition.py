@@ -406,8 +406,9 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
     """A typed run config rebuilt from a record's resolved YAML, with ``overrides`` applied.
 
     No Hydra composition is involved, so the run is rebuilt as it was recorded even after the
-    installed presets changed. ``kind=NAME`` swaps a plugin (with its default settings) and
-    ``key=value`` sets a value, checked against the schemas; other Hydra syntax is refused.
+    installed presets changed. ``kind=NAME`` swaps a plugin (with its default settings; the
+    record's own plugin keeps its recorded settings) and ``key=value`` sets a value, checked
+    against the schemas; other Hydra syntax is refused.
     The record's YAML is data: it was written resolved, so nothing in it is resolved again
     (``${oc.env:SECRET}`` stays that text), and anchors, aliases and tags are refused.
     """
@@ -417,8 +418,9 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
         raise ConfigError(f"the record's config is not readable YAML ({_one_line(exc)})") from None
     parsed = _parse(list(overrides))
     for override in parsed:
-        if override.key_or_group in KINDS and override.package is None:
-            raw[override.key_or_group] = {"name": override.value()}
+        kind = override.key_or_group
+        if kind in KINDS and override.package is None and not _names_recorded(raw, kind, override.value()):
+            raw[kind] = {"name": override.value()}
     try:
         cfg = _typed(raw, registry)
         for override in parsed:
@@ -428,6 +430,12 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
         raise ConfigError(f"the record's config does not fit the installed plugins' settings ({_one_line(exc)}); "
                           f"it was made by another version of gaitlab or of its plugins") from None
     return cfg
+
+
+def _names_recorded(raw: Any, kind: str, name: Any) -> bool:
+    """Whether ``kind=name`` names the plugin the record's config already has for ``kind``."""
+    node = raw.get(kind)
+    return isinstance(node, DictConfig) and str(node.get("name")) == str(name)
 
 
 #: a record's config is a few kilobytes; anything far larger was not written by gaitlab
