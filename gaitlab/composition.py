@@ -495,6 +495,43 @@ def replayed(cfg: Any, registry: Registry, overrides: list[str]) -> Any:
     return config_from_yaml(text, registry, [o for o in overrides if not o.startswith("hydra")])
 
 
+def replay_choices(overrides: Sequence[str], registry: Registry) -> list[str]:
+    """``kind=NAME`` for each plugin of the record a replaying robot answers from that the command
+    line does not choose (the gait, optimiser and fitness; ``[]`` when no robot replays).
+
+    A replay takes its settings from the log, so ``robot=replay robot.log=RUN/trials.mcap
+    optimiser.repertoire=MAP`` sets a setting of the log's optimiser (ite), not of the default
+    one (bayes): the overrides are checked and composed with the log's plugins. A log that does
+    not read gives none: the replay robot says why, in its own line, when it is built."""
+    from gaitlab.recording import read_record
+
+    parsed = _parse(list(overrides))
+    chosen = {o.key_or_group for o in parsed if o.key_or_group in KINDS and o.package is None}
+    robots = [o for o in parsed if o.key_or_group == "robot" and o.package is None]
+    if not robots or robots[-1].is_sweep_override() or robots[-1].is_delete():
+        return []
+    try:
+        info = registry.get("robot", str(robots[-1].value()))
+    except GaitlabError:
+        return []   # the composition's own check names it
+    given = {o.key_or_group[len("robot."):]: o.value() for o in parsed
+             if o.key_or_group.startswith("robot.") and o.type.name == "CHANGE" and not o.is_sweep_override()}
+    try:
+        config = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(info.cls.Config), given))
+        log = info.cls.replays(config)
+        raw = record_yaml(read_record(log).config_yaml) if log else None
+    except (GaitlabError, OmegaConfBaseException, ValueError, TypeError, OSError):
+        return []
+    if not isinstance(raw, dict):
+        return []
+    choices = []
+    for kind in KINDS:
+        node = raw.get(kind)
+        if kind != "robot" and kind not in chosen and isinstance(node, dict) and isinstance(node.get("name"), str):
+            choices.append(f"{kind}={node['name']}")
+    return choices
+
+
 def _typed(raw: Any, registry: Registry) -> Any:
     cfg = OmegaConf.structured(RunConfig)
     for kind in KINDS:

@@ -9,6 +9,7 @@ board run, which every test reads and none changes.
 
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -148,3 +149,17 @@ def test_the_replay_reproduces_the_board_run_also_when_it_names_the_logged_optim
     assert events(named) == events(logged) and named.recommendation == logged.recommendation
     assert "stop_fraction: 0.0" in named.config_yaml
 
+
+def test_a_replay_sets_the_logged_optimiser_s_settings_so_a_moved_map_is_found(board_run, tmp_path):
+    logged = read_record(board_run.run / "trials.mcap")
+    moved = board_run.folder / "maps" / "moved"
+    shutil.move(board_run.map, moved)
+    try:
+        gone = refusal(run_gaitlab("robot=replay", f"robot.log={board_run.run / 'trials.mcap'}",
+                                   f"hydra.run.dir={tmp_path / 'gone'}", cwd=board_run.folder))
+        assert str(board_run.map) in gone
+        again, result = replay(board_run, tmp_path / "moved", "optimiser.repertoire=maps/moved")
+    finally:
+        shutil.move(moved, board_run.map)
+    assert events(again) == events(logged) and again.recommendation == logged.recommendation
+    assert f"repertoire: {moved}" in again.config_yaml
