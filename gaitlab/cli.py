@@ -512,10 +512,12 @@ def _run(argv: list[str], job: Callable[[Any, Registry], None] | None = None, jo
     from gaitlab import composition
 
     composition.store_schemas(registry)
-    # a replay's settings are the log's: its overrides set the logged plugins' settings
-    logged = composition.replay_choices(overrides, registry) if checked else []
-    argv, overrides = [*logged, *argv], [*logged, *overrides]
     if checked:
+        # a replay's settings are the log's: its overrides set the logged plugins' settings
+        logged = composition.replay_choices(overrides, registry)
+        # Hydra reads its -m before the overrides, wherever the command line gave it
+        argv = [*(a for a in argv if a in _MULTIRUN_FLAGS), *logged, *overrides]
+        overrides = [*logged, *overrides]
         composition.check_overrides(overrides, registry, multirun=any(a in _MULTIRUN_FLAGS for a in argv))
     task = hydra.main(version_base=None, config_path=f"pkg://{composition.CONFIG_MODULE}",
                       config_name=composition.CONFIG_NAME)(lambda cfg: (job or _task)(cfg, registry))

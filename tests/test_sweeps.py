@@ -29,6 +29,15 @@ def test_a_parallel_sweep_has_the_same_trials_as_a_sequential_one(outside):
         assert fitness[0] == fitness[1]
 
 
+@pytest.mark.parametrize("order", ["first", "between", "last"])
+def test_minus_m_anywhere_on_the_command_line_runs_the_sweep(outside, order):
+    overrides = ["seed=0,1", "budget=1", "protocol.steps=20", *SHORT, "hydra.sweep.dir=sweep"]
+    at = {"first": 0, "between": 1, "last": len(overrides)}[order]
+    result = run_gaitlab(*overrides[:at], "-m", *overrides[at:], cwd=outside)
+    assert result.code == 0, result.stderr
+    assert sorted(p.parent.name for p in (outside / "sweep").glob("*/trials.mcap")) == ["0", "1"]
+
+
 def test_flat_surface_preset_sweeps_the_report_comparison(outside):
     result = run_gaitlab("experiment=flat_surface", "--cfg", "hydra", cwd=outside)
     assert result.code == 0, result.stderr

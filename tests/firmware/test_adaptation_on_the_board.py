@@ -163,3 +163,15 @@ def test_a_replay_sets_the_logged_optimiser_s_settings_so_a_moved_map_is_found(b
         shutil.move(moved, board_run.map)
     assert events(again) == events(logged) and again.recommendation == logged.recommendation
     assert f"repertoire: {moved}" in again.config_yaml
+
+
+def test_a_sweep_of_the_replay_over_a_setting_of_the_logged_optimiser(board_run, tmp_path):
+    """``gaitlab -m robot=replay robot.log=RUN optimiser.kappa=...``: each job is the logged run with
+    one setting of its optimiser changed; the logged value's job reproduces the run."""
+    result = run_gaitlab("-m", "robot=replay", f"robot.log={board_run.run / 'trials.mcap'}",
+                         "optimiser.kappa=0.05,5", f"hydra.sweep.dir={tmp_path / 'sweep'}", cwd=board_run.folder)
+    assert result.code == 0, result.stderr
+    logged = read_record(board_run.run / "trials.mcap")
+    same, other = (read_record(tmp_path / "sweep" / job / "trials.mcap") for job in ("0", "1"))
+    assert events(same) == events(logged) and same.recommendation == logged.recommendation
+    assert "kappa: 5.0" in other.config_yaml and "stop_fraction: 0.0" in other.config_yaml
