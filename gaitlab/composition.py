@@ -406,8 +406,9 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
     """A typed run config rebuilt from a record's resolved YAML, with ``overrides`` applied.
 
     No Hydra composition is involved, so the run is rebuilt as it was recorded even after the
-    installed presets changed. ``kind=NAME`` swaps a plugin (with its default settings) and
-    ``key=value`` sets a value, checked against the schemas; other Hydra syntax is refused.
+    installed presets changed. ``kind=NAME`` swaps a plugin (with its default settings; the
+    record's own plugin keeps its recorded settings) and ``key=value`` sets a value, checked
+    against the schemas; other Hydra syntax is refused.
     The record's YAML is data: it was written resolved, so nothing in it is resolved again
     (``${oc.env:SECRET}`` stays that text), and anchors, aliases and tags are refused.
     """
@@ -417,8 +418,9 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
         raise ConfigError(f"the record's config is not readable YAML ({_one_line(exc)})") from None
     parsed = _parse(list(overrides))
     for override in parsed:
-        if override.key_or_group in KINDS and override.package is None:
-            raw[override.key_or_group] = {"name": override.value()}
+        kind = override.key_or_group
+        if kind in KINDS and override.package is None and not _names_recorded(raw, kind, override.value()):
+            raw[kind] = {"name": override.value()}
     try:
         cfg = _typed(raw, registry)
         for override in parsed:
@@ -428,6 +430,12 @@ def config_from_yaml(text: str, registry: Registry, overrides: Sequence[str] = (
         raise ConfigError(f"the record's config does not fit the installed plugins' settings ({_one_line(exc)}); "
                           f"it was made by another version of gaitlab or of its plugins") from None
     return cfg
+
+
+def _names_recorded(raw: Any, kind: str, name: Any) -> bool:
+    """Whether ``kind=name`` names the plugin the record's config already has for ``kind``."""
+    node = raw.get(kind)
+    return isinstance(node, DictConfig) and str(node.get("name")) == str(name)
 
 
 #: a record's config is a few kilobytes; anything far larger was not written by gaitlab
@@ -485,6 +493,43 @@ def replayed(cfg: Any, registry: Registry, overrides: list[str]) -> Any:
     if not text:
         return cfg
     return config_from_yaml(text, registry, [o for o in overrides if not o.startswith("hydra")])
+
+
+def replay_choices(overrides: Sequence[str], registry: Registry) -> list[str]:
+    """``kind=NAME`` for each plugin of the record a replaying robot answers from that the command
+    line does not choose (the gait, optimiser and fitness; ``[]`` when no robot replays).
+
+    A replay takes its settings from the log, so ``robot=replay robot.log=RUN/trials.mcap
+    optimiser.repertoire=MAP`` sets a setting of the log's optimiser (ite), not of the default
+    one (bayes): the overrides are checked and composed with the log's plugins. A log that does
+    not read gives none: the replay robot says why, in its own line, when it is built."""
+    from gaitlab.recording import read_record
+
+    parsed = _parse(list(overrides))
+    chosen = {o.key_or_group for o in parsed if o.key_or_group in KINDS and o.package is None}
+    robots = [o for o in parsed if o.key_or_group == "robot" and o.package is None]
+    if not robots or robots[-1].is_sweep_override() or robots[-1].is_delete():
+        return []
+    try:
+        info = registry.get("robot", str(robots[-1].value()))
+    except GaitlabError:
+        return []   # the composition's own check names it
+    given = {o.key_or_group[len("robot."):]: o.value() for o in parsed
+             if o.key_or_group.startswith("robot.") and o.type.name == "CHANGE" and not o.is_sweep_override()}
+    try:
+        config = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(info.cls.Config), given))
+        log = info.cls.replays(config)
+        raw = record_yaml(read_record(log).config_yaml) if log else None
+    except (GaitlabError, OmegaConfBaseException, ValueError, TypeError, OSError):
+        return []
+    if not isinstance(raw, dict):
+        return []
+    choices = []
+    for kind in KINDS:
+        node = raw.get(kind)
+        if kind != "robot" and kind not in chosen and isinstance(node, dict) and isinstance(node.get("name"), str):
+            choices.append(f"{kind}={node['name']}")
+    return choices
 
 
 def _typed(raw: Any, registry: Registry) -> Any:
