@@ -19,6 +19,7 @@ import pytest
 
 from firmware_support import Scripted, Simulator
 from gaitlab.events import Outcome
+from gaitlab.plugins.optimisers.ite import IteConfig
 from gaitlab.plugins.robots.serial.protocol import Cmd
 from gaitlab.recording import read_record
 from gaitlab.repertoire import load
@@ -169,7 +170,8 @@ def test_a_sweep_of_the_replay_over_a_setting_of_the_logged_optimiser(board_run,
     """``gaitlab -m robot=replay robot.log=RUN optimiser.kappa=...``: each job is the logged run with
     one setting of its optimiser changed; the logged value's job reproduces the run."""
     result = run_gaitlab("-m", "robot=replay", f"robot.log={board_run.run / 'trials.mcap'}",
-                         "optimiser.kappa=0.05,5", f"hydra.sweep.dir={tmp_path / 'sweep'}", cwd=board_run.folder)
+                         f"optimiser.kappa={IteConfig().kappa},5", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                         cwd=board_run.folder)   # the run's own kappa (the default), then another
     assert result.code == 0, result.stderr
     logged = read_record(board_run.run / "trials.mcap")
     same, other = (read_record(tmp_path / "sweep" / job / "trials.mcap") for job in ("0", "1"))
