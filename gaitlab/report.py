@@ -20,7 +20,9 @@ One run (a folder with ``trials.mcap``):
 A multirun (a folder of job folders, e.g. ``multirun/DATE/TIME``):
 
 - ``grid.png``: optimiser (rows) x gait (columns); the median across seeds of the best told
-  value so far per trial, with the interquartile band;
+  value so far per trial, with the interquartile band. Jobs that differ in more than their seed
+  (``optimiser.kappa=0.05,0.3``, ``robot.friction=...``, two maps) are cells of their own, named
+  by what differs: gait settings with the gait, everything else with the optimiser;
 - ``report.md``: per cell, the *true* fitness of each job's recommendation, median and
   interquartile range across seeds. On a simulator that is its mean over ``--repeats`` trials
   on the job's own robot, in the same worlds for every job (seed ``JUDGE_SEED``), once when the
@@ -469,8 +471,8 @@ def multirun_report(folder: Path, out: Path, registry: Registry, repeats: int = 
         _say(f"reading job {k}/{len(paths)}: {_job_name(path, folder)}")
         jobs.append(load(path.parent, registry))
     cells: dict[tuple[str, str], list[Loaded]] = defaultdict(list)
-    for job in jobs:
-        cells[(job.name("optimiser"), job.name("gait"))].append(job)
+    for job, cell in zip(jobs, sweep_cells(jobs)):
+        cells[cell].append(job)
     grid = grid_figure(cells, out / "grid.png")
     truth: dict[tuple[str, str], list[tuple[float, str]]] = {}
     done = 0
@@ -484,6 +486,40 @@ def multirun_report(folder: Path, out: Path, registry: Registry, repeats: int = 
     markdown = out / "report.md"
     markdown.write_text(multirun_markdown(folder, cells, truth, grid))
     return markdown
+
+
+#: settings that differ between a sweep's jobs without making them different experiments
+NOT_A_CELL = ("seed", "record")
+
+
+def sweep_cells(jobs: list[Loaded]) -> list[tuple[str, str]]:
+    """Each job's (optimiser, gait) cell of a sweep's report: the plugins' names, and what else the
+    job's recorded config sets differently from the other jobs (the seed aside). A sweep over
+    ``optimiser.kappa``, ``robot.friction`` or two maps gets a row per value, not one row that
+    pools them as seeds. Gait settings go with the gait; everything else with the optimiser."""
+    flats = [_flat(composition.record_yaml(job.record.config_yaml)) for job in jobs]
+    cells = []
+    for job, flat in zip(jobs, flats):
+        row, column = [job.name("optimiser")], [job.name("gait")]
+        for key, value in sorted(flat.items()):
+            if key in NOT_A_CELL or key.endswith(".name"):
+                continue
+            kind = key.split(".")[0]
+            peers = [f for f in flats if f.get(f"{kind}.name") == flat.get(f"{kind}.name")]   # the same plugin
+            if len({repr(f.get(key)) for f in peers}) > 1:
+                (column if kind == "gait" else row).append(f"{key}={value}")
+        cells.append((" ".join(row), " ".join(column)))
+    return cells
+
+
+def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
+    """A config's values by their dotted keys."""
+    if not isinstance(node, dict):
+        return {prefix: node}
+    flat: dict[str, Any] = {}
+    for key, value in node.items():
+        flat.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
+    return flat
 
 
 def grid_figure(cells: dict[tuple[str, str], list[Loaded]], path: Path) -> Path:

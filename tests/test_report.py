@@ -68,6 +68,19 @@ def test_multirun_report_has_the_grid_and_a_true_fitness_row_per_cell(outside):
         assert len(mine) == 2 and f"| {np.median(mine):.1f} [" in row
 
 
+def test_a_sweep_over_a_setting_is_reported_a_row_per_value_not_pooled_as_seeds(outside):
+    sweep = run_gaitlab("-m", "optimiser=random", "robot.friction=0.5,1.0", "gait.steps=4,6", "seed=0,1", "budget=2",
+                        *SHORT, "live=false", "hydra.sweep.dir=sweep", cwd=outside)
+    assert sweep.code == 0, sweep.stderr
+    result = run_gaitlab("report", "sweep", "--repeats", "1", cwd=outside)
+    assert result.code == 0, result.stderr
+    rows = [line for line in (outside / "sweep" / "report" / "report.md").read_text().splitlines()
+            if line.startswith("| random")]
+    cells = sorted((row.split("|")[1].strip(), row.split("|")[2].strip(), row.split("|")[3].strip()) for row in rows)
+    assert cells == [(f"random robot.friction={f}", f"interp4 gait.steps={n}", "2")
+                     for f in ("0.5", "1.0") for n in (4, 6)], rows
+
+
 def test_the_multirun_judge_counts_every_play_it_measured_and_says_which_were_flagged(outside):
     """roll_share=0 flags every trial as rolled on its own: the judge still measured each play in
     its worlds, so the true fitness is their mean, not "-" from leaving them out."""
