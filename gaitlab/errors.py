@@ -90,6 +90,23 @@ class RecordError(GaitlabError):
     """A trial record cannot be written or read."""
 
 
+class MoreThanHeldError(ConfigError):
+    """A setting asks a file for more than it holds (``optimiser.batches=99`` of a map of 3 batches).
+
+    Its message is the fix of a value given on the command line; ``recorded`` says it for a value
+    a run recorded as it started (what a resume or a replay builds from): the file has changed
+    since, so changing the setting would not rebuild the run that was recorded."""
+
+    def __init__(self, message: str, recorded: str):
+        super().__init__(message)
+        self.recorded = recorded
+
+    def as_recorded(self) -> RecordError:
+        """The error as a resume or a replay says it (``recorded``; this message when it was lost
+        on its way from another process)."""
+        return RecordError(getattr(self, "recorded", str(self)))
+
+
 class SweepError(GaitlabError):
     """Jobs of a sweep failed (each said why when it did); the sweep's other jobs ran."""
 

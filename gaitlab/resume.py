@@ -35,7 +35,7 @@ from gaitlab.recording import Record, RecordedEvent, Recorder, read_record, sync
 from gaitlab.recording.writer import keep_damaged_original
 from gaitlab.registry import Registry
 from gaitlab.runfolder import command_line, find_record, locked
-from gaitlab.runner import Progress, Run, Told, Watch
+from gaitlab.runner import Progress, Run, Told, Watch, recorded_settings
 from gaitlab.summary import RunSummary
 from gaitlab.trials import LiveSamples
 
@@ -74,8 +74,9 @@ def resume(run: str | Path, registry: Registry, overrides: Sequence[str] = (), p
             raise ConfigError(f"{path} is the record of `gaitlab play`, not of a run; resume the run it played")
         cont = _continuation(path, record, plan)
         quiet = console.log_progress  # live=false: the lines go to the run's log only
-        worker = Run(plan, path.parent, progress if plan.live else quiet, operator(plan) if operator else None, label,
-                     watch, samples, told)
+        with recorded_settings():
+            worker = Run(plan, path.parent, progress if plan.live else quiet, operator(plan) if operator else None,
+                         label, watch, samples, told)
         reopen = _Reopen(path, record, cont, lambda: _metadata(record, worker.metadata(), plan, cont, overrides),
                          say or _stderr)
         return worker.resume(record.events, cont, reopen)

@@ -33,7 +33,8 @@ from gaitlab import priors
 from gaitlab.composition import Choice, RunPlan, plan
 from gaitlab.continuation import Continuation
 from gaitlab.contracts import Fitness, Gait, Optimiser, Protocol, Recommendation, Robot, check_policy
-from gaitlab.errors import ConfigError, GaitlabError, LinkFaultError, PluginError, RecordError, RobotError
+from gaitlab.errors import (ConfigError, GaitlabError, LinkFaultError, MoreThanHeldError, PluginError, RecordError,
+                            RobotError)
 from gaitlab.events import CLOSING, Action, Kind, Outcome, RetestOf, Stage, TrialEvent
 from gaitlab.operator import Operator, Stop, Upcoming
 from gaitlab.outcomes import decide
@@ -649,5 +650,20 @@ def run(cfg: Any, registry: Registry, out_dir: Path, progress: Progress | None =
     ``watch`` is told of each recorded attempt, ``samples`` of its encoder samples as they come,
     ``told`` of each value the optimiser learns)."""
     run_plan = plan(cfg, registry)
-    return Run(run_plan, out_dir, progress, operator(run_plan) if operator else None, label, watch,
-               samples, told).execute()
+    robot = run_plan.choices["robot"]
+    with recorded_settings(bool(robot.info.cls.replays(robot.config))):
+        worker = Run(run_plan, out_dir, progress, operator(run_plan) if operator else None, label, watch,
+                     samples, told)
+    return worker.execute()
+
+
+@contextlib.contextmanager
+def recorded_settings(recorded: bool = True) -> Iterator[None]:
+    """Plugins built here from a run's recorded settings (a resume's, a replay's): a setting that
+    asks a file for more than it now holds says the file changed since, not to change the setting."""
+    try:
+        yield
+    except MoreThanHeldError as exc:
+        if not recorded:
+            raise
+        raise exc.as_recorded() from None

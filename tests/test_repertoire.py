@@ -672,6 +672,32 @@ def test_an_ite_run_on_a_map_still_being_built_resumes_and_replays_once_the_map_
     assert told("adapt") == told("again")   # the resume asked trials 1-3 as recorded, or it would have refused
 
 
+def test_more_batches_than_the_map_holds_is_one_line_naming_its_size_on_a_new_run_and_the_change_on_a_resume(
+        tiny_map, outside):
+    """optimiser.batches=99 of a 5-batch map on a new run: the map's size and the setting's fix. A
+    run that recorded optimiser.batches=2, resumed or replayed on a map cut to 1 batch since: the
+    map changed (another optimiser.batches would not rebuild the run that was recorded)."""
+    fresh = refusal(run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "optimiser.batches=99", "budget=2",
+                                "hydra.run.dir=fresh", cwd=outside))
+    assert fresh.endswith("holds only 5 whole batches, not the first 99 that optimiser.batches=99 adapts from; "
+                          "give optimiser.batches=5 or less (0 for all of them)"), fresh
+    assert "replaced" not in fresh and not (outside / "fresh" / "trials.mcap").exists()
+
+    shutil.copytree(tiny_map, outside / "map")
+    adapt = (*ITE, "optimiser.repertoire=map", "optimiser.batches=2", "optimiser.stop_fraction=0")
+    assert run_gaitlab(*adapt, "budget=2", "hydra.run.dir=adapt", cwd=outside).code == 0
+    record = outside / "map" / "repertoire.mcap"
+    record.write_bytes(record.read_bytes()[:_chunk_offsets(record)[1][0]])   # the map cut to its first batch
+    kept = (outside / "adapt" / "trials.mcap").read_bytes()
+    for command in (("resume", "adapt", "budget=3"),
+                    ("robot=replay", "robot.log=adapt/trials.mcap", "hydra.run.dir=again")):
+        line = refusal(run_gaitlab(*command, cwd=outside))
+        assert "holds 1 whole batches, but the run adapted from its first 2 (optimiser.batches=2): the map was " \
+               "replaced or damaged since" in line, line
+    assert (outside / "adapt" / "trials.mcap").read_bytes() == kept   # the record as it was
+    assert not (outside / "again" / "trials.mcap").exists()
+
+
 def test_a_map_killed_before_its_first_batch_names_the_command_that_builds_it_again(outside):
     """The lock names the map's command, and the folder's resume prints `gaitlab repertoire ...`
     (not a run's command, which would start 100 trials of optimisation in the map's folder)."""

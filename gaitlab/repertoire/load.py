@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitlab.errors import RecordError
+from gaitlab.errors import MoreThanHeldError, RecordError
 from gaitlab.recording.maps import BatchMessage, EliteMessage, MapRecord, read_map
 from gaitlab.repertoire.build import Grid, MapElites, find_map
 
@@ -88,9 +88,12 @@ def whole_batches(path: str | Path) -> int:
 def _first_batches(record: MapRecord, count: int) -> list[BatchMessage]:
     whole = record.whole_batches
     if len(whole) < count:
-        raise RecordError(f"{record.path} holds {len(whole)} whole batches, but the run adapted from its first "
-                          f"{count} (optimiser.batches={count}): the map was replaced or damaged since; give the "
-                          f"map the run adapted from")
+        raise MoreThanHeldError(
+            f"{record.path} holds only {len(whole)} whole batches, not the first {count} that "
+            f"optimiser.batches={count} adapts from; give optimiser.batches={len(whole)} or less (0 for all of them)",
+            recorded=f"{record.path} holds {len(whole)} whole batches, but the run adapted from its first {count} "
+                     f"(optimiser.batches={count}): the map was replaced or damaged since; give the map the run "
+                     f"adapted from (optimiser.repertoire=PATH)")
     return whole[:count]
 
 
