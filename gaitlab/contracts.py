@@ -360,6 +360,10 @@ class Optimiser(Plugin[ConfigT], abc.ABC):
     resuming a run replays its tells into a fresh optimiser.
     """
 
+    #: the settings that turn :meth:`stop` off (``ite``: ``{"stop_fraction": 0}``): what a resume
+    #: of a run its stopping rule ended names to go on
+    stop_off: ClassVar[dict[str, Any]] = {}
+
     def __init__(self, space: SearchSpace, config: ConfigT | None = None, seed: int = 0):
         self.space = space
         self.config: ConfigT = _plugin_config(self, config)

@@ -79,7 +79,7 @@ def resume(run: str | Path, registry: Registry, overrides: Sequence[str] = (), p
                          label, watch, samples, told)
         reopen = _Reopen(path, record, cont, lambda: _metadata(record, worker.metadata(), plan, cont, overrides),
                          say or _stderr)
-        return worker.resume(record.events, cont, reopen)
+        return worker.resume(record.events, cont, reopen, finished=record.recommendation is not None)
 
 
 def _continuation(path: Path, record: Record, plan: RunPlan) -> Continuation:

@@ -234,12 +234,16 @@ class Run:
         check_retest(self.settings.retest)
         return self._go(lambda: Recorder(self.record_path, self.metadata()), retest_first=False)
 
-    def resume(self, events: list[Any], cont: Continuation, reopen: Callable[[], Recorder]) -> RunSummary:
+    def resume(self, events: list[Any], cont: Continuation, reopen: Callable[[], Recorder],
+               finished: bool = False) -> RunSummary:
         """Continue a run from its recorded ``events`` (each with its telemetry) as ``cont`` says:
         the optimiser is told the recorded trials (each ask checked), then the loop goes on in the
-        record ``reopen()`` makes."""
+        record ``reopen()`` makes. ``finished``: the run had ended (its record holds the
+        recommendation), so an optimiser that still says its search is done is refused."""
         check_retest(self.settings.retest)
         self.catch_up([events[i] for i in cont.told])
+        if finished:
+            self._refuse_a_search_still_finished()
         # the run's clock starts now: re-asking the recorded trials (a GP's fits, for bayes) is not
         # robot time, and within budget_minutes it could leave none for a new trial
         self.pace = self._new_pace()
@@ -247,6 +251,22 @@ class Run:
         self.recorded = [Measured(events[i].event, events[i].telemetry) for i in cont.keep]
         self.retester.done = cont.retests_kept
         return self._go(reopen, cont.retest_first)
+
+    def _refuse_a_search_still_finished(self) -> None:
+        """A finished run that its optimiser's stopping rule ended, resumed with that rule still
+        saying so, would stop again at once having done nothing: refused in a line naming the
+        settings that turn the rule off (before the record is touched)."""
+        trials = len(self.trials)
+        if trials >= self.plan.budget or not self._optimiser_finished():
+            return
+        name = self.plugins.names["optimiser"]
+        off = " ".join(f"optimiser.{key}={value}" for key, value in type(self.optimiser).stop_off.items())
+        go_on = (f"`gaitlab resume {self.out_dir} {off} budget={self.plan.budget}` goes on with it off" if off else
+                 f"turn it off (`gaitlab optimiser={self.plan.choices['optimiser'].info.name} --help` lists its "
+                 f"settings) to go on")
+        plural = "s" if trials != 1 else ""
+        raise ConfigError(f"{self.out_dir}: the stopping rule of {name} ended the run after {trials} trial{plural} "
+                          f"and still does ({self.optimiser_stopped}); {go_on}")
 
     def catch_up(self, closed: list[Any]) -> None:
         """Tell a fresh optimiser each recorded trial in order, as the run told it, checking each ask."""

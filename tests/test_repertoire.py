@@ -698,6 +698,26 @@ def test_more_batches_than_the_map_holds_is_one_line_naming_its_size_on_a_new_ru
     assert not (outside / "again" / "trials.mcap").exists()
 
 
+def test_resuming_a_run_ites_stopping_rule_ended_names_the_setting_that_goes_on(tiny_map, outside):
+    """The rule sees the same trials on a resume, so a larger budget alone would stop again at once
+    (exit 0, nothing new): refused in a line before the record is touched; with the rule off
+    (optimiser.stop_fraction=0) the resume runs the trials the budget adds."""
+    ran = run_gaitlab(*ITE, f"optimiser.repertoire={tiny_map}", "budget=6", "hydra.run.dir=adapt", cwd=outside)
+    assert ran.code == 0 and "stopped: optimiser 'ite' " in ran.stdout and " finished: " in ran.stdout, ran.stdout
+    record = outside / "adapt" / "trials.mcap"
+    kept, trials = record.read_bytes(), len(read_record(record).trials)
+    assert trials < 6
+
+    line = refusal(run_gaitlab("resume", "adapt", "budget=8", cwd=outside))
+    assert "the stopping rule of optimiser 'ite' " in line and f"ended the run after {trials} trial" in line
+    assert line.endswith("`gaitlab resume adapt optimiser.stop_fraction=0 budget=8` goes on with it off"), line
+    assert record.read_bytes() == kept
+
+    went_on = run_gaitlab("resume", "adapt", "optimiser.stop_fraction=0", "budget=8", cwd=outside)
+    assert went_on.code == 0, went_on.stderr
+    assert [t.event.number for t in read_record(record).trials] == list(range(1, 9))
+
+
 def test_a_map_killed_before_its_first_batch_names_the_command_that_builds_it_again(outside):
     """The lock names the map's command, and the folder's resume prints `gaitlab repertoire ...`
     (not a run's command, which would start 100 trials of optimisation in the map's folder)."""

@@ -72,6 +72,7 @@ class IteOptimiser(Optimiser[IteConfig]):
     """M-BOA over a behaviour-performance map: each ask is one of the map's elites."""
 
     name = "ite"
+    stop_off = {"stop_fraction": 0}
 
     def __init__(self, space: SearchSpace, config: IteConfig | None = None, seed: int = 0):
         super().__init__(space, config, seed)
