@@ -43,6 +43,8 @@ POLL_S = 0.05
 #: exit codes of a run stopped by a signal: 128 + the signal's number, as shells report them
 SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP"}
+#: why the console stops once its input has ended (or a process has none: stdin closed)
+INPUT_ENDED = "the operator's input ended"
 
 
 @dataclass(frozen=True)
@@ -227,7 +229,7 @@ class Console(Operator):
         except queue.Empty:
             return None
         if line is None:
-            self.request_stop("the operator's input ended")
+            self.request_stop(INPUT_ENDED)
             return None
         return line
 

@@ -31,7 +31,7 @@ from gaitlab import console
 from gaitlab.composition import RunPlan
 from gaitlab.errors import ConfigError
 from gaitlab.events import Outcome
-from gaitlab.operator import SIGNAL_EXIT, Operator, interrupts, operator_for
+from gaitlab.operator import INPUT_ENDED, SIGNAL_EXIT, Operator, interrupts, operator_for
 from gaitlab.recording import Record
 from gaitlab.registry import Registry
 from gaitlab.resume import load_run
@@ -75,6 +75,13 @@ def main(argv: list[str]) -> int:
         console.say(f"gaitlab: stopped by {operator.stop.why} after {len(played)} of {args.repeat} repetitions; "
                     f"they are in {run.record_path}", sys.stderr)
         return operator.stop.exit_code
+    if operator.stop is not None and operator.stop.why == INPUT_ENDED and len(played) < args.repeat:
+        # nobody answered the console (stdin closed, or at its end): the play did not do what it was
+        # asked, though nothing went wrong with the robot
+        console.say(f"gaitlab: error: stopped ({INPUT_ENDED}) after {len(played)} of {args.repeat} repetitions "
+                    f"(in {run.record_path}): the console asks before each one; play from a terminal that "
+                    f"answers it, or give operator=off when nobody needs to reset the robot", sys.stderr)
+        return 2
     return 0 if measured_any(played) else 2
 
 

@@ -117,3 +117,25 @@ def test_a_flagged_repetition_was_still_played(run_folder, tmp_path):
     assert any(p.event.outcome is Outcome.SUSPECT for p in plays)
     assert result.code == 0, result.stdout + result.stderr
     assert "played 2 times on robot pymunk" in result.stdout
+
+
+@pytest.mark.parametrize("stdin, played", [(None, 0), ("\n", 1)], ids=["stdin closed", "input ends after one"])
+def test_a_play_the_end_of_the_consoles_input_stops_short_exits_2_in_one_line(run_folder, tmp_path, stdin, played):
+    """The console asks before each repetition; with its input closed (``<&-``) or ended, the play
+    stops with fewer repetitions than asked: not what was asked, so exit 2 and one line saying why
+    and what to do (the repetitions played are kept in the record)."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "p"
+    closed = {"preexec_fn": lambda: os.close(0)} if stdin is None else {"input": stdin}
+    result = subprocess.run([sys.executable, "-m", "gaitlab", "play", str(run_folder), "--repeat", "3",
+                             "operator=on", "console.review_s=0", *SHORT, "--out", str(out)],
+                            cwd=run_folder.parent, capture_output=True, text=True, timeout=60, **closed)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.splitlines() == [
+        f"gaitlab: error: stopped (the operator's input ended) after {played} of 3 repetitions (in "
+        f"{out / 'trials.mcap'}): the console asks before each one; play from a terminal that answers it, or give "
+        f"operator=off when nobody needs to reset the robot"], result.stderr
+    assert len(read_record(out / "trials.mcap").plays) == played
