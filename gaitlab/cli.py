@@ -744,7 +744,11 @@ def _help(overrides: list[str]) -> int:
     registry.warn_failures()
     registry.check_choices(overrides)
     composition.store_schemas(registry)
-    cfgs = composition.compose_jobs(overrides, registry)
+    # a replay's plugins are the log's (as the run it describes composes them), with their logged values
+    logged = composition.replay_choices(overrides, registry)
+    cfgs = composition.compose_jobs([*logged, *overrides], registry)
+    if logged and not _swept_keys(overrides):   # a sweep's blocks are the log's plugins, at their defaults
+        cfgs = [composition.replayed(cfg, registry, [*logged, *overrides]) for cfg in cfgs]
     console.say("\n".join([_USAGE, "", *_help_commands(), "", *_help_options(), "", *_help_settings(cfgs, registry)]))
     return 0
 

@@ -57,6 +57,21 @@ def test_help_of_a_sweep_shows_each_plugin_it_chooses_and_each_swept_value(outsi
     assert re.search(r"^  seed=0,1 ", result.stdout, re.M)
 
 
+def test_help_of_a_replay_shows_the_logged_runs_plugins_with_their_logged_settings(outside):
+    """A replay runs the log's gait, optimiser and fitness with their logged settings, so its help
+    shows those (cmaes with sigma0=0.2 here), not the defaults' (bayes)."""
+    quick = ("protocol.steps=20", "protocol.cycles=1", "protocol.rest_s=0", "budget=2")
+    ran = run_gaitlab("optimiser=cmaes", "optimiser.sigma0=0.2", "gait=osc", *quick, "hydra.run.dir=run", cwd=outside)
+    assert ran.code == 0, ran.stderr
+    result = run_gaitlab("robot=replay", "robot.log=run/trials.mcap", "optimiser.popsize=6", "--help", cwd=outside)
+    assert result.code == 0, result.stderr
+    blocks = re.findall(r"^(gait|optimiser|fitness|robot)=(\w+) \(", result.stdout, re.M)
+    assert blocks == [("gait", "osc"), ("optimiser", "cmaes"), ("fitness", "encoder"), ("robot", "replay")], blocks
+    assert re.search(r"^  optimiser\.sigma0=0\.2 ", result.stdout, re.M)      # the log's value
+    assert re.search(r"^  optimiser\.popsize=6 ", result.stdout, re.M)         # the command line's, on top
+    assert re.search(r"^  budget=2 ", result.stdout, re.M) and "optimiser.kappa" not in result.stdout
+
+
 def test_help_shows_a_setting_that_allows_non_finite_numbers(installed_examples, outside):
     result = run_gaitlab("fitness=straight", "--help", cwd=outside, extra_path=[installed_examples["gaitlab-wave"]])
     assert result.code == 0, result.stderr
