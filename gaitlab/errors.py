@@ -90,12 +90,13 @@ class RecordError(GaitlabError):
     """A trial record cannot be written or read."""
 
 
-class MoreThanHeldError(ConfigError):
-    """A setting asks a file for more than it holds (``optimiser.batches=99`` of a map of 3 batches).
+class RecordedSettingError(ConfigError):
+    """A setting does not fit the file it names: a map that is not there, or asked for more than it
+    holds (``optimiser.batches=99`` of a map of 3 batches).
 
     Its message is the fix of a value given on the command line; ``recorded`` says it for a value
-    a run recorded as it started (what a resume or a replay builds from): the file has changed
-    since, so changing the setting would not rebuild the run that was recorded."""
+    a run recorded as it started (what a resume or a replay builds from): the file has moved or
+    changed since, so the fix is to name where the run's file is now, not another setting."""
 
     def __init__(self, message: str, recorded: str):
         super().__init__(message)

@@ -33,7 +33,7 @@ from gaitlab import priors
 from gaitlab.composition import Choice, RunPlan, plan
 from gaitlab.continuation import Continuation
 from gaitlab.contracts import Fitness, Gait, Optimiser, Protocol, Recommendation, Robot, check_policy
-from gaitlab.errors import (ConfigError, GaitlabError, LinkFaultError, MoreThanHeldError, PluginError, RecordError,
+from gaitlab.errors import (ConfigError, GaitlabError, LinkFaultError, PluginError, RecordedSettingError, RecordError,
                             RobotError)
 from gaitlab.events import CLOSING, Action, Kind, Outcome, RetestOf, Stage, TrialEvent
 from gaitlab.operator import Operator, Stop, Upcoming
@@ -683,7 +683,7 @@ def recorded_settings(recorded: bool = True) -> Iterator[None]:
     asks a file for more than it now holds says the file changed since, not to change the setting."""
     try:
         yield
-    except MoreThanHeldError as exc:
+    except RecordedSettingError as exc:
         if not recorded:
             raise
         raise exc.as_recorded() from None

@@ -599,6 +599,21 @@ def test_an_ite_run_whose_map_has_gone_is_still_reported_played_and_judged(tiny_
         judged.stderr
 
 
+def test_a_resume_or_replay_of_an_ite_run_whose_map_has_moved_says_to_give_its_new_place(tiny_map, outside):
+    shutil.copytree(tiny_map, outside / "map")
+    assert run_gaitlab(*ITE, "optimiser.repertoire=map", "budget=2", "optimiser.stop_fraction=0",
+                       "hydra.run.dir=adapted", cwd=outside).code == 0
+    shutil.move(outside / "map", outside / "moved")
+    for command in (("resume", "adapted", "budget=3"),
+                    ("robot=replay", "robot.log=adapted/trials.mcap", "hydra.run.dir=again")):
+        said = refusal(run_gaitlab(*command, cwd=outside))
+        assert "has moved or gone" in said and "optimiser.repertoire=PATH" in said, said
+    resumed = run_gaitlab("resume", "adapted", "budget=3", "optimiser.repertoire=moved", cwd=outside)
+    assert resumed.code == 0 and len(read_record(outside / "adapted" / "trials.mcap").trials) == 3, resumed.stderr
+    fresh = refusal(run_gaitlab(*ITE, "optimiser.repertoire=map", "budget=1", "hydra.run.dir=new", cwd=outside))
+    assert "holds no map" in fresh and "has moved" not in fresh   # a new run was given a wrong path, not a moved map
+
+
 def _chunk_offsets(path: Path) -> list[tuple[int, int]]:
     """Each chunk of a record: its offset and how many records it holds."""
     from gaitlab.recording.scan import walk

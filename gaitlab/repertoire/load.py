@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from gaitlab.errors import MoreThanHeldError, RecordError
-from gaitlab.recording.maps import BatchMessage, EliteMessage, MapRecord, read_map
+from gaitlab.errors import ConfigError, RecordedSettingError, RecordError
+from gaitlab.recording.maps import MAP_RECORD, BatchMessage, EliteMessage, MapRecord, read_map
 from gaitlab.repertoire.build import Grid, MapElites, find_map
 
 
@@ -60,7 +60,7 @@ def load(path: str | Path, batches: int = 0) -> Repertoire:
     A finished map is read from its elites; one cut off by a kill is the archive its recorded
     batches fill (a resume goes on from the same archive). ``batches=N``: the archive of its
     first N batches, as the map was when it held N (finished or not since)."""
-    record = read_map(find_map(path))
+    record = read_map(_found(path))
     used = record.whole_batches
     if batches:
         used = _first_batches(record, batches)
@@ -78,6 +78,16 @@ def load(path: str | Path, batches: int = 0) -> Repertoire:
     return _repertoire(record, elites, len(used), finished=record.elites_whole and len(used) == len(record.batches))
 
 
+def _found(path: str | Path) -> Path:
+    """The map's record; a run resumed or replayed from a map that has moved says where to give it."""
+    try:
+        return find_map(path)
+    except ConfigError as exc:
+        raise RecordedSettingError(str(exc), recorded=f"{path} holds no map ({MAP_RECORD}) any more: the map the "
+                                                      f"run adapted from has moved or gone; give its new place "
+                                                      f"(optimiser.repertoire=PATH)") from None
+
+
 def whole_batches(path: str | Path) -> int:
     """How many batches of the map in ``path`` a cut-off map's archive holds now (0 for a
     finished map, whose elites never change): what a run adapting from it pins."""
@@ -88,7 +98,7 @@ def whole_batches(path: str | Path) -> int:
 def _first_batches(record: MapRecord, count: int) -> list[BatchMessage]:
     whole = record.whole_batches
     if len(whole) < count:
-        raise MoreThanHeldError(
+        raise RecordedSettingError(
             f"{record.path} holds only {len(whole)} whole batches, not the first {count} that "
             f"optimiser.batches={count} adapts from; give optimiser.batches={len(whole)} or less (0 for all of them)",
             recorded=f"{record.path} holds {len(whole)} whole batches, but the run adapted from its first {count} "
