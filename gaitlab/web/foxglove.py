@@ -14,6 +14,7 @@ warning; the run goes on.
 
 from __future__ import annotations
 
+import atexit
 import json
 import logging
 import sys
@@ -43,6 +44,8 @@ KNOWN_TOPICS = (*EVENT_TOPICS.values(), COMMAND_TOPIC, ENCODER_TOPIC, *SAMPLE_TO
 #: messages kept per viewer before the oldest is dropped: a few attempts' worth (one is ~1 200 messages
 #: at 40 Hz), so a viewer that is slow for a moment loses nothing (the SDK's default is 1 024)
 BACKLOG = 16_384
+#: how long the process waits at its end for the stream's last messages to go out
+LINGER_S = 0.5
 _stream: Stream | None = None
 
 
@@ -97,6 +100,13 @@ class Stream:
     def stop(self) -> None:
         self.server.stop()
 
+    def close_at_exit(self) -> None:
+        """Before the process ends: a moment for the SDK's sender to pass on what it still holds
+        (the run's ``/recommendation``, logged as the run ends), then each viewer's connection is
+        closed. An exit alone, or a stop at once, cut it off and a viewer missed the run's end."""
+        time.sleep(LINGER_S)
+        self.server.stop()
+
 
 def _start_ns(event: TrialEvent) -> int:
     return int(event.started_at * 1e9) or time.time_ns()
@@ -108,6 +118,7 @@ def stream_for(settings: FoxgloveConfig, out: TextIO | None = None) -> Stream | 
     if _stream is None:
         try:
             _stream = Stream(settings)
+            atexit.register(_stream.close_at_exit)
         except Exception as exc:  # no stream is never a reason for the run not to go on
             LOG.warning("gaitlab: the Foxglove stream is not served: %s; the run goes on", exc)
             return None
