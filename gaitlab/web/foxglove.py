@@ -97,9 +97,6 @@ class Stream:
     def recommendation(self, message: dict[str, Any]) -> None:
         self.log(RECOMMENDATION_TOPIC, time.time_ns(), message)
 
-    def stop(self) -> None:
-        self.server.stop()
-
     def close_at_exit(self) -> None:
         """Before the process ends: a moment for the SDK's sender to pass on what it still holds
         (the run's ``/recommendation``, logged as the run ends), then each viewer's connection is
