@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
 
 from helpers import EXAMPLES, pip_install_target
+
+# A shell's background job (`scripts/test ... &`, `nohup`) starts with Ctrl-C ignored, and the
+# gaitlab processes the tests start would inherit that: the Ctrl-C tests would see a run that
+# cannot be interrupted. A handler of our own is reset to the default in each child it starts.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
