@@ -39,16 +39,19 @@ CHECK_WORLDS = (  # name, engine, overrides, the engine whose map it adapts from
     ("mujoco, weak coxas, map on pymunk", "mujoco", ("robot.weak_joints=[left.1,right.1]",), "pymunk"),
     ("pymunk, friction 0.5, map on mujoco", "pymunk", ("robot.friction=0.5",), "mujoco"),
 )
-PAPER = ("optimiser.kappa=0.05", "optimiser.scale_sd=0", "optimiser.stop_kappa=0")
+PAPER = ("optimiser.kappa=0.05", "optimiser.scale_sd=0", "optimiser.stop_kappa=0", "optimiser.length_scale=0.4")
+REACH = "optimiser.length_scale=0.4"   # the paper's, in the variants below that are not about it
 VARIANTS = {   # each sets every model setting it is about, so it means the same whatever the defaults
     "paper": PAPER,
     "paper, no stop": (*PAPER, "optimiser.stop_fraction=0"),
-    "scale": ("optimiser.kappa=0.05", "optimiser.scale_sd=1", "optimiser.stop_kappa=0"),
-    "scale, kappa 0.3": ("optimiser.kappa=0.3", "optimiser.scale_sd=1", "optimiser.stop_kappa=0"),
-    "kappa 0.3, no stop": ("optimiser.kappa=0.3", "optimiser.scale_sd=0", "optimiser.stop_fraction=0"),
-    "scale, kappa 0.3, no stop": ("optimiser.kappa=0.3", "optimiser.scale_sd=1", "optimiser.stop_fraction=0"),
-    "scale, kappa 0.3, stop on bound (default)": ("optimiser.kappa=0.3", "optimiser.scale_sd=1",
-                                                  "optimiser.stop_kappa=0.3"),
+    "scale": ("optimiser.kappa=0.05", "optimiser.scale_sd=1", "optimiser.stop_kappa=0", REACH),
+    "scale, kappa 0.3": ("optimiser.kappa=0.3", "optimiser.scale_sd=1", "optimiser.stop_kappa=0", REACH),
+    "kappa 0.3, no stop": ("optimiser.kappa=0.3", "optimiser.scale_sd=0", "optimiser.stop_fraction=0", REACH),
+    "scale, kappa 0.3, no stop": ("optimiser.kappa=0.3", "optimiser.scale_sd=1", "optimiser.stop_fraction=0", REACH),
+    "scale, kappa 0.3, stop on bound": ("optimiser.kappa=0.3", "optimiser.scale_sd=1", "optimiser.stop_kappa=0.3",
+                                        REACH),
+    "scale, kappa 0.3, stop on bound, reach 0.2 (default)": ("optimiser.kappa=0.3", "optimiser.scale_sd=1",
+                                                             "optimiser.stop_kappa=0.3", "optimiser.length_scale=0.2"),
 }
 
 

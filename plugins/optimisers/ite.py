@@ -5,7 +5,7 @@ with its fitness in simulation. On the robot, M-BOA (map-based Bayesian optimisa
 the elite that works best *here*:
 
 - a Gaussian process over the map's descriptor space (each descriptor scaled onto [0, 1] by the
-  map's grid), Matern 5/2 kernel of length scale ``length_scale`` (0.4 in the paper), unit
+  map's grid), Matern 5/2 kernel of length scale ``length_scale`` (0.4 in the paper, 0.2 here), unit
   signal variance and noise variance ``noise``: by default the trial-to-trial spread the map
   itself measured (each elite scored in several worlds), never below the paper's 0.001, since a
   GP that believes trials are exact chases a lucky one and sinks its neighbours for an unlucky one;
@@ -24,9 +24,11 @@ the elite that works best *here*:
   a robot that runs the map's best gait at half its simulated value is expected to run the
   others slower too, so the model keeps the map's ranking until trials say otherwise.
 
-The paper's settings are ``kappa=0.05 scale_sd=0 stop_kappa=0``. The defaults (0.3, 1, 0.3) were
-chosen on worlds and maps the adaptation benchmark does not use (benchmarks/ite_model.py,
-docs/adaptation.md).
+The paper's settings are ``kappa=0.05 scale_sd=0 stop_kappa=0 length_scale=0.4``. The defaults
+(0.3, 1, 0.3, 0.2) were chosen on worlds and maps the adaptation benchmark does not use
+(benchmarks/ite_model.py, docs/adaptation.md). The paper's 0.4 spans two cells of its grid (5 per
+dimension, in 6 dimensions); a map by feet has 8 cells per dimension in 3, and where a new floor
+reorders the map's gaits a shorter reach lets one bad trial condemn fewer of its neighbours.
 
 The run's gait must be the map's gait with the same parameters and settings, and its fitness the
 plugin the map was scored with (its settings may differ); a one-line error otherwise. docs/adaptation.md shows the commands.
@@ -50,7 +52,8 @@ from gaitlab.settings import setting
 class IteConfig:
     repertoire: str = setting("", path=True, help="the map: a `gaitlab repertoire` run folder or its repertoire.mcap")
     kappa: float = setting(0.3, low=0.0, high=100.0, help="UCB exploration weight (normalised fitness units)")
-    length_scale: float = setting(0.4, low=1e-3, high=100.0, help="Matern 5/2 length scale in the unit descriptor space")
+    length_scale: float = setting(0.2, low=1e-3, high=100.0,
+                                  help="Matern 5/2 length scale in the unit descriptor space (the paper: 0.4)")
     noise: float = setting(0.0, low=0.0, high=10.0,
                            help="observation noise variance (normalised fitness units); 0: the spread of the map's "
                                 "elites over its worlds, at least 0.001")
