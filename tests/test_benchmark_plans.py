@@ -17,7 +17,7 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 def benchmarks_importable(monkeypatch):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     yield
-    for name in ("adaptation", "repertoire_quality", "repertoire_speed", "ite_model"):
+    for name in ("adaptation", "repertoire_quality", "repertoire_speed", "ite_model", "ite_offline"):
         sys.modules.pop(name, None)
 
 
@@ -42,3 +42,16 @@ def test_the_ite_model_benchmark_runs_only_settings_ite_has(benchmarks_importabl
 
     keys = {o.split("=")[0].removeprefix("optimiser.") for v in ite_model.VARIANTS.values() for o in v}
     assert keys <= set(IteConfig.__dataclass_fields__), keys
+
+
+def test_the_offline_ite_benchmark_sets_only_settings_ite_has_in_worlds_that_compose(benchmarks_importable):
+    import ite_offline
+    from gaitlab.plugins.optimisers.ite import IteConfig
+    from gaitlab.registry import Registry
+
+    keys = {k for v in ite_offline.VARIANTS.values() for k in v}
+    assert keys <= set(IteConfig.__dataclass_fields__), keys
+    registry = Registry.load()
+    for name, engine, overrides, _ in ite_offline.CHECK_WORLDS:
+        plan = ite_offline.plan_of(registry, "gait=interp4", f"robot={engine}", *overrides)
+        assert plan.choices["robot"].info.name == engine, name
