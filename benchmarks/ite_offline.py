@@ -30,20 +30,17 @@ from pathlib import Path
 import numpy as np
 
 from adaptation import Judge
+import ite_model
 from ite_model import folder_name
 from repertoire_quality import MAP_SEED, build_map, plan_of
 
 CHECKPOINTS = (5, 10, 15, 30)
 RUN_SEED = 9_500
-CHECK_WORLDS = (  # name, engine, overrides, the engine whose map it adapts from
-    ("weak coxas (left.1, right.1 at 30%)", "mujoco", ("robot.weak_joints=[left.1,right.1]",), "mujoco"),
-    ("seized tibia (left.3)", "mujoco", ("robot.seized_joints=[left.3]",), "mujoco"),
+CHECK_WORLDS = (  # benchmarks/ite_model.py's, and two floors that reorder the map's gaits
+    *ite_model.CHECK_WORLDS[:2],
     ("friction 0.4", "mujoco", ("robot.friction=0.4",), "mujoco"),
     ("rough floor (2 cm)", "mujoco", ("robot.roughness_m=0.02",), "mujoco"),
-    ("friction 0.5 (pymunk)", "pymunk", ("robot.friction=0.5",), "pymunk"),
-    ("locked joint 3 (pymunk)", "pymunk", ("robot.locked_joints=[3]",), "pymunk"),
-    ("mujoco, weak coxas, map on pymunk", "mujoco", ("robot.weak_joints=[left.1,right.1]",), "pymunk"),
-    ("pymunk, friction 0.5, map on mujoco", "pymunk", ("robot.friction=0.5",), "mujoco"),
+    *ite_model.CHECK_WORLDS[2:],
 )
 PAPER = {"kappa": 0.05, "scale_sd": 0.0, "stop_kappa": 0.0, "length_scale": 0.4}
 VARIANTS = {
