@@ -198,9 +198,14 @@ class Judge:
 
         key = np.asarray(policy, dtype=float).tobytes()
         if key not in self._cache:
-            scores = [self._told(self.executor.attempt(Kind.PLAY, i + 1, 1, policy).event) for i in range(self.repeats)]
-            self._cache[key] = float(np.mean(scores))
+            self._cache[key] = float(np.mean(self.told_values(policy)))
         return self._cache[key]
+
+    def told_values(self, policy: np.ndarray) -> list[float]:
+        """What a run would tell for each of the ``repeats`` judge trials of ``policy``."""
+        from gaitlab.events import Kind
+
+        return [self._told(self.executor.attempt(Kind.PLAY, i + 1, 1, policy).event) for i in range(self.repeats)]
 
     def _told(self, event) -> float:
         from gaitlab.outcomes import decide

@@ -55,15 +55,12 @@ VARIANTS = {
 
 def screened(map_folder: Path, plan, repeats: int, cache: Path) -> np.ndarray:
     """Every elite's told value in ``repeats`` judge trials (elites x repeats), kept in ``cache``."""
-    from gaitlab.events import Kind
     from gaitlab.repertoire import load
 
     if cache.is_file():
         return np.load(cache)
-    judge = Judge(plan, 1)
-    policies = load(map_folder).policies
-    values = np.array([[judge._told(judge.executor.attempt(Kind.PLAY, r + 1, 1, p).event) for r in range(repeats)]
-                       for p in policies])
+    judge = Judge(plan, repeats)
+    values = np.array([judge.told_values(p) for p in load(map_folder).policies])
     np.save(cache, values)
     return values
 
@@ -83,12 +80,15 @@ def simulate(space, map_folder: Path, values: np.ndarray, settings: dict, seeds:
             stopped = stopped or bool(opt.stop())
             if not stopped:
                 policy = opt.ask()
-                elite = int(np.argmin(np.sum((opt.map.policies - policy) ** 2, axis=1)))
-                opt.tell(policy, float(values[elite, draw.integers(values.shape[1])]))
+                opt.tell(policy, float(values[elite_of(opt, policy), draw.integers(values.shape[1])]))
             if trial in shares:
-                pick = opt.recommend().policy
-                shares[trial].append(truth[int(np.argmin(np.sum((opt.map.policies - pick) ** 2, axis=1)))] / truth.max())
+                shares[trial].append(truth[elite_of(opt, opt.recommend().policy)] / truth.max())
     return shares
+
+
+def elite_of(opt, policy: np.ndarray) -> int:  # type: ignore[no-untyped-def]
+    """The map's elite that ``policy`` is (ite asks and recommends only the map's elites)."""
+    return int(np.argmin(np.sum((opt.map.policies - policy) ** 2, axis=1)))
 
 
 def main() -> None:
@@ -123,7 +123,9 @@ def main() -> None:
         map_folder = build_map(folder, source, "isoline/feet", args.evaluations, args.map_worlds).resolve()
         plan = plan_of(registry, "gait=interp4", f"robot={engine}", *overrides)
         say(f"{name}: every elite, {args.repeats} trials")
-        values = screened(map_folder, plan, args.repeats, args.work / f"screened-{folder_name(name)}.npy")
+        # kept by map, world and repeats: another map or count screens again
+        values = screened(map_folder, plan, args.repeats,
+                          args.work / f"screened-{folder.name}-{folder_name(name)}-{args.repeats}.npy")
         space = Plugins(plan, asks=False).gait.space
         for variant, settings in variants.items():
             shares = simulate(space, map_folder, values, settings, args.seeds)

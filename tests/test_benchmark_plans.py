@@ -55,3 +55,20 @@ def test_the_offline_ite_benchmark_sets_only_settings_ite_has_in_worlds_that_com
     for name, engine, overrides, _ in ite_offline.CHECK_WORLDS:
         plan = ite_offline.plan_of(registry, "gait=interp4", f"robot={engine}", *overrides)
         assert plan.choices["robot"].info.name == engine, name
+
+
+
+def test_the_judge_of_the_benchmarks_scores_a_policy_by_the_mean_of_its_told_trials(benchmarks_importable):
+    import numpy as np
+
+    import adaptation
+    import repertoire_quality
+    from gaitlab.registry import Registry
+    from gaitlab.runner import Plugins
+
+    plan = repertoire_quality.plan_of(Registry.load(), "gait=interp4", "robot=pymunk", "protocol.cycles=1")
+    judge = adaptation.Judge(plan, 2)
+    policy = np.full(Plugins(plan, asks=False).gait.space.dimension, 0.5)
+    told = judge.told_values(policy)
+    assert len(told) == 2 and judge(policy) == np.mean(told)
+    assert judge.told_values(policy) == told   # the judge's worlds are fixed: the same trials again

@@ -26,7 +26,7 @@ the elite that works best *here*:
 
 The paper's settings are ``kappa=0.05 scale_sd=0 stop_kappa=0 length_scale=0.4``. The defaults
 (0.3, 1, 0.3, 0.2) were chosen on worlds and maps the adaptation benchmark does not use
-(benchmarks/ite_model.py, docs/adaptation.md). The paper's 0.4 spans two cells of its grid (5 per
+(benchmarks/ite_model.py; the length scale with benchmarks/ite_offline.py; docs/adaptation.md). The paper's 0.4 spans two cells of its grid (5 per
 dimension, in 6 dimensions); a map by feet has 8 cells per dimension in 3, and where a new floor
 reorders the map's gaits a shorter reach lets one bad trial condemn fewer of its neighbours.
 
