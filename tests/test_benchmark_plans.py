@@ -17,7 +17,7 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 def benchmarks_importable(monkeypatch):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     yield
-    for name in ("adaptation", "repertoire_quality", "repertoire_speed", "ite_model", "ite_offline"):
+    for name in ("adaptation", "repertoire_quality", "repertoire_speed", "ite_model", "ite_offline", "adaptation_merge"):
         sys.modules.pop(name, None)
 
 
@@ -72,3 +72,21 @@ def test_the_judge_of_the_benchmarks_scores_a_policy_by_the_mean_of_its_told_tri
     told = judge.told_values(policy)
     assert len(told) == 2 and judge(policy) == np.mean(told)
     assert judge.told_values(policy) == told   # the judge's worlds are fixed: the same trials again
+
+
+def test_merging_new_ite_rows_keeps_the_bayes_rows_and_drops_a_ceiling_only_an_old_ite_pick_made(
+        benchmarks_importable):
+    import adaptation_merge
+
+    def world(ceiling, origin, judged, holds=1.0):
+        return {"world": "w", "ceiling": ceiling, "ceiling_from": origin, "judged": judged, "skipped": {},
+                "map_holds": holds}
+    saved = {"results": [world(90.0, adaptation_merge.RUN_PICK,
+                               {"ite": {"15": [90.0]}, "bayes": {"100": [60.0, 70.0]}})]}
+    new = {"results": [world(50.0, "long runs", {"ite": {"15": [40.0, 65.0]}}, holds=80.0)]}
+    (result,) = adaptation_merge.merged(saved, new)
+    assert result["judged"] == {"ite": {"15": [40.0, 65.0]}, "bayes": {"100": [60.0, 70.0]}}
+    assert (result["ceiling"], result["ceiling_from"]) == (70.0, adaptation_merge.RUN_PICK)  # the kept bayes pick
+    assert result["map_holds"] == 80.0
+    kept = adaptation_merge.merged({"results": [world(95.0, "long runs", {})]}, new)[0]
+    assert kept["ceiling"] == 95.0   # the long runs' ceiling does not depend on ite
